@@ -1,0 +1,56 @@
+# The paper's walking gait: eight keyframes in IK variables (paper, section II-E, Fig. 8), from the
+# authors' workspace (../shared/FACTS.md), converted to SI and to the project's sign convention:
+#   hip_z [m]        hip-centre height (= CoM_z, paper eq. 5)
+#   alpha [rad]      roll of the hip bar about +x; alpha > 0 leans the body right, over the right foot
+#   stepp_diff_i [m] x of foot i minus x of its hip end (i = 1 right, 2 left), positive = foot ahead
+# Conversion from the authors' [alpha, x_com, step_diff, z] (cm): x_com is the CoM's x relative to
+# the foot, so stepp_diff_1 = -(x_com + step_diff[0]); their solver mirrored the left leg, so
+# stepp_diff_2 = +step_diff[1]. With this reading both legs swing forward while unloaded and the
+# loaded foot slides back under the body (docs/gait.md traces one cycle).
+# Two authors' values are outside the joint limits (their grid search silently returned the nearest
+# pose); the values below are the nearest reachable ones:
+#   lean_left:       stepp_diff_1 -0.0150 -> -0.0149 (l_1 = 9.77 cm needs delta12 >= 0)
+#   slide_back_left: stepp_diff_2 -0.0200 ->  0.0    (l_2 = 7.08 cm is the folded leg: |stepp_diff_2| <= 0.01 mm)
+name: paper
+keyframes:
+  stand_up:          {hip_z: 0.083, alpha: 0.0,  stepp_diff_1: 0.005,   stepp_diff_2: 0.005}
+  lean_right_first:  {hip_z: 0.083, alpha: 0.3,  stepp_diff_1: 0.005,   stepp_diff_2: 0.005}
+  slide_back_first:  {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,     stepp_diff_2: 0.020}
+  lean_left:         {hip_z: 0.083, alpha: -0.3, stepp_diff_1: -0.0149, stepp_diff_2: 0.005}
+  slide_back_left:   {hip_z: 0.078, alpha: -0.3, stepp_diff_1: 0.020,   stepp_diff_2: 0.0}
+  lean_right:        {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,     stepp_diff_2: -0.020}
+  slide_back_right:  {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,     stepp_diff_2: 0.0}
+  stand_down:        {hip_z: 0.083, alpha: 0.0,  stepp_diff_1: 0.005,   stepp_diff_2: 0.005}
+
+# Played as: start once, cycle `cycles` times, end once.
+sequence:
+  start: [stand_up, lean_right_first, slide_back_first]
+  cycle: [lean_left, slide_back_left, lean_right, slide_back_right]
+  end: [stand_down]
+  cycles: 6
+
+# Timing profiles: per keyframe, the segment duration (s) to move into it from the previous one.
+# The joint states are the same for twin and robot; only the timing differs (paper, II-F).
+profiles:
+  real:
+    note: authors' real-robot timing [0.3, 0.3, 0.1, 0.3, 0.1, 0.3, 0.1, 0.3] s (FACTS.md)
+    durations:
+      stand_up: 0.3
+      lean_right_first: 0.3
+      slide_back_first: 0.1
+      lean_left: 0.3
+      slide_back_left: 0.1
+      lean_right: 0.3
+      slide_back_right: 0.1
+      stand_down: 0.3
+  sim:
+    note: the twin's timing; starts equal to the real-robot timing until tuned in the twin (watschel-sim tune)
+    durations:
+      stand_up: 0.3
+      lean_right_first: 0.3
+      slide_back_first: 0.1
+      lean_left: 0.3
+      slide_back_left: 0.1
+      lean_right: 0.3
+      slide_back_right: 0.1
+      stand_down: 0.3

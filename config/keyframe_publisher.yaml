@@ -1,0 +1,7 @@
+# Parameters of keyframe_publisher (ros2 run watschel_keyframes keyframe_publisher --ros-args --params-file ...)
+/**:
+  ros__parameters:
+    gait: paper        # name in config/gaits/ or a path to a gait file
+    profile: real      # timing profile in the gait file (real | sim | ...)
+    cycles: -1         # repetitions of the gait's cycle; -1 = the gait file's count
+    method: grid       # IK: grid (the paper's search on the servo pulse grid) | analytic

@@ -1,0 +1,33 @@
+# Watschel robot geometry: the one source every package reads (watschel_ik.config).
+# SI units only: metres, radians, kilograms. Values from the paper and ../shared/FACTS.md.
+# Index convention (paper, Fig. 3): i = 1 right leg, 2 left leg; j = 1 upper, 2 lower joint.
+links:
+  l11: 0.05   # m, right upper link
+  l12: 0.05   # m, right lower link
+  l21: 0.05   # m, left upper link
+  l22: 0.05   # m, left lower link
+  l3: 0.07    # m, hip bar between the two hip joints
+
+# Joint limits in radians. Upper (hip servo) joints bend in [-pi/4, 0], lower (knee servo)
+# joints in [0, pi/4] (45 degrees of travel each, the paper's conservative limits).
+joints:
+  right_hip_joint:  {symbol: delta11, lower: -0.7853981633974483, upper: 0.0}
+  right_knee_joint: {symbol: delta12, lower: 0.0, upper: 0.7853981633974483}
+  left_hip_joint:   {symbol: delta21, lower: -0.7853981633974483, upper: 0.0}
+  left_knee_joint:  {symbol: delta22, lower: 0.0, upper: 0.7853981633974483}
+
+# Masses as far as known (kg). The hip was weighed (paper); the servos are 9 g hobby servos.
+# Printed parts get their mass from mesh volume x density in the URDF generator.
+masses:
+  hip: 0.172        # kg, main body incl. electronics (paper)
+  servo: 0.009      # kg, each of the four 9 g servos
+
+# Servo model of the twin (paper, section II-E: found experimentally).
+servo_model:
+  max_torque: 0.2              # N m, peak
+  max_speed: 0.8726646259971648  # rad/s (50 deg/s)
+
+# Keyframe sequences: the most keyframes one sequence may hold. The firmware's stored-sequence
+# capacity must be at least this (the firmware build checks it).
+sequence:
+  max_keyframes: 128

@@ -1,0 +1,107 @@
+"""Shared fixtures: geometry, calibration, and real ROS 2 processes over DDS (loopback, own domain)."""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Same isolation as `make test` when pytest is run directly.
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 100)))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+@pytest.fixture(scope="session")
+def geometry():
+    from watschel_ik import load_geometry
+    return load_geometry()
+
+
+@pytest.fixture(scope="session")
+def servos():
+    from watschel_ik import load_servos
+    return load_servos()
+
+
+class NodeProcess:
+    """A Watschel node started as `python -m <module> --ros-args ...` in its own process."""
+
+    def __init__(self, module: str, params: dict | None = None, log_dir: Path | None = None, extra=()):
+        args = [sys.executable, "-m", module, "--ros-args"]
+        for k, v in (params or {}).items():
+            args += ["-p", f"{k}:={v}"]
+        args += list(extra)
+        self.log = (log_dir or Path("/tmp")) / f"{module.replace('.', '_')}-{os.getpid()}-{time.time_ns()}.log"
+        self._fh = open(self.log, "w")
+        self.proc = subprocess.Popen(args, stdout=self._fh, stderr=subprocess.STDOUT, cwd=ROOT)
+
+    def output(self) -> str:
+        self._fh.flush()
+        return self.log.read_text()
+
+    def wait_for_output(self, text: str, timeout: float = 20.0) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if text in self.output():
+                return True
+            if self.proc.poll() is not None:
+                return text in self.output()
+            time.sleep(0.05)
+        return False
+
+    def stop(self, timeout: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._fh.close()
+        return self.proc.returncode
+
+
+@pytest.fixture
+def start_node(tmp_path):
+    """start_node(module, params) -> NodeProcess; every node is stopped (SIGTERM) after the test."""
+    started = []
+
+    def _start(module, params=None, extra=()):
+        n = NodeProcess(module, params, tmp_path, extra)
+        started.append(n)
+        return n
+
+    yield _start
+    for n in started:
+        n.stop()
+
+
+@pytest.fixture
+def ros_node():
+    """An rclpy node in a fresh context of this test process: (node, context, executor)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node(f"test_{os.getpid()}_{time.time_ns()}", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    yield node, ctx, ex
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+def spin_for(executor, predicate, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+    return predicate()
