@@ -12,7 +12,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         # The one geometry and servo calibration file, installed for colcon/pip users.
-        ("share/" + package_name + "/config", ["../config/watschel.yaml", "../config/servos.yaml"]),
+        # every config file (geometry, calibration, node parameters) lives in one share directory
+        ("share/" + package_name + "/config", sorted(glob("../config/*.yaml"))),
         ("share/" + package_name + "/config/gaits", sorted(glob("../config/gaits/*.yaml"))),
     ],
     install_requires=["setuptools", "numpy", "pyyaml"],

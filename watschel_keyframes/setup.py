@@ -9,7 +9,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["../config/keyframe_publisher.yaml"]),
     ],
     install_requires=["setuptools", "numpy", "pyyaml", "watschel_ik"],
     zip_safe=True,

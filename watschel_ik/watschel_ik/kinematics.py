@@ -127,6 +127,25 @@ def _leg_grid(length, step, grid, a, b, lo2, hi2):
     return grid[best], np.clip(d2[rows, best], lo2, hi2), feasible[rows, best]
 
 
+def _leg_grid_bracketed(length, step, grid, a, b, lo2, hi2, d1_exact):
+    """The same global optimum as _leg_grid, from two grid points per pose.
+
+    Along the feasible set (δ_i2 from eq. 7), d stepp_diff / d δ_i1 = l_i1 sin(δ_i2 - δ_i1) / sin δ_i2 > 0,
+    so eq. (8)'s residual is unimodal in δ_i1 and its grid minimum is one of the two pulses that
+    bracket the exact solution.
+    """
+    hi = np.clip(np.searchsorted(grid, d1_exact), 1, len(grid) - 1)
+    cand = np.stack([grid[hi - 1], grid[hi]], axis=1)  # (P, 2)
+    arg = (length[:, None] - a * np.cos(cand)) / b  # eq. (7) / (10)
+    feasible = np.abs(arg) <= 1.0 + 1e-9
+    d2 = np.arccos(np.clip(arg, -1.0, 1.0))
+    feasible &= (d2 >= lo2 - _TOL) & (d2 <= hi2 + _TOL)
+    residual = np.where(feasible, np.abs(a * np.sin(cand) + b * np.sin(d2) - step[:, None]), np.inf)  # eq. (8)
+    best = np.argmin(residual, axis=1)
+    rows = np.arange(len(length))
+    return cand[rows, best], np.clip(d2[rows, best], lo2, hi2), feasible[rows, best]
+
+
 def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
             servos: ServoCalibration | None = None) -> np.ndarray:
     """Joint angles (..., 4) [δ11, δ12, δ21, δ22] for poses (..., 4) [hip_z, alpha, stepp_diff_1, stepp_diff_2].
@@ -134,6 +153,8 @@ def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
     method="grid": the paper's search (eqs. 6-11) of δ_i1 over every integer-µs pulse of the servo,
     δ_i2 from eq. (7)/(10): l_i (hence hip_z, alpha) is met exactly, stepp_diff_i to within the
     grid's quantization (δ_i1 within one pulse step of the analytic solution).
+    method="grid-exhaustive": the same search evaluating every pulse for every pose (P x G arrays);
+    "grid" gets the identical optimum from the two pulses bracketing the closed-form solution.
     method="analytic": the closed-form solution of the same equations.
     Raises UnreachableError (a ValueError) naming the pose index, leg and violated constraint.
     """
@@ -141,8 +162,8 @@ def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
     exact, (l1, l2) = _check(pose, g)
     if method == "analytic":
         return exact
-    if method != "grid":
-        raise ValueError(f"method must be 'grid' or 'analytic', got {method!r}")
+    if method not in ("grid", "grid-exhaustive"):
+        raise ValueError(f"method must be 'grid', 'grid-exhaustive' or 'analytic', got {method!r}")
     cal = servos or load_servos()
     pose = np.asarray(pose, dtype=float)
     flat = pose.reshape(-1, 4)
@@ -153,7 +174,11 @@ def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
         grid = cal.grid(j1)
         grid = grid[(grid >= g.lower[j1] - _TOL) & (grid <= g.upper[j1] + _TOL)]
         a, b = links[leg]
-        d1, d2, ok = _leg_grid(length, flat[:, 2 + leg], grid, a, b, g.lower[j2], g.upper[j2])
+        if method == "grid":
+            d1, d2, ok = _leg_grid_bracketed(length, flat[:, 2 + leg], grid, a, b, g.lower[j2], g.upper[j2],
+                                             exact.reshape(-1, 4)[:, j1])
+        else:
+            d1, d2, ok = _leg_grid(length, flat[:, 2 + leg], grid, a, b, g.lower[j2], g.upper[j2])
         if not ok.all():
             k = int(np.argmin(ok))
             ix = tuple(int(v) for v in np.unravel_index(k, pose.shape[:-1]))

@@ -14,7 +14,7 @@ from watschel_ik.ros import TASK_TOPIC, TOPIC, run_node, sequence_qos, spin_unti
 
 from .sequence import KeyframeSequence
 
-__all__ = ["TASK_TOPIC", "TOPIC", "publish_sequence", "run_node", "sequence_qos", "spin_until"]
+__all__ = ["TASK_TOPIC", "TOPIC", "publish_sequence", "receive_sequence", "run_node", "sequence_qos", "spin_until"]
 
 
 def publish_sequence(seq: KeyframeSequence, topic: str = TOPIC, wait_for_subscribers: int = 1,
@@ -38,6 +38,23 @@ def publish_sequence(seq: KeyframeSequence, topic: str = TOPIC, wait_for_subscri
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
         return pub.get_subscription_count()
+    finally:
+        node.destroy_node()
+        if started:
+            rclpy.try_shutdown()
+
+
+def receive_sequence(topic: str = TOPIC, timeout: float = 10.0, node_name: str = "watschel_listener"):
+    """Wait up to `timeout` s for the (latched) sequence on `topic`; returns the JointTrajectory or None."""
+    started = not rclpy.ok()
+    if started:
+        rclpy.init()
+    node = rclpy.create_node(node_name)
+    got = []
+    try:
+        node.create_subscription(JointTrajectory, topic, got.append, sequence_qos())
+        spin_until(node, lambda: bool(got), timeout)
+        return got[0] if got else None
     finally:
         node.destroy_node()
         if started:

@@ -1,0 +1,154 @@
+"""The keyframe-sequence contract: validation, sample(t) semantics, messages, gait files."""
+import math
+
+import numpy as np
+import pytest
+
+from watschel_ik import forward
+from watschel_keyframes import JOINT_NAMES, GaitError, KeyframeSequence, SequenceError, load_gait
+
+Q0 = [-0.3, 0.3, -0.3, 0.3]
+Q1 = [-0.1, 0.5, -0.5, 0.1]
+Q2 = [-0.2, 0.2, -0.2, 0.2]
+
+
+def seq3():
+    return KeyframeSequence([0.5, 1.0, 1.5], [Q0, Q1, Q2])
+
+
+def test_sample_semantics():
+    s = seq3()
+    start = np.zeros(4) + [-0.7, 0.7, -0.7, 0.7]
+    # from the pose held at start to keyframe 0 over [0, t0]
+    np.testing.assert_allclose(s.sample(0.0, start), start)
+    np.testing.assert_allclose(s.sample(0.25, start), (start + Q0) / 2)
+    np.testing.assert_allclose(s.sample(0.5, start), Q0)
+    # keyframe to keyframe, linear
+    np.testing.assert_allclose(s.sample(0.75), (np.array(Q0) + Q1) / 2)
+    np.testing.assert_allclose(s.sample(1.0), Q1)
+    # hold the last
+    np.testing.assert_allclose(s.sample([1.5, 2.0, 100.0]), [Q2] * 3)
+    # default start: keyframe 0 held, nothing moves before t0
+    np.testing.assert_allclose(s.sample(0.1), Q0)
+    assert s.sample(np.zeros((2, 3))).shape == (2, 3, 4)
+    assert s.duration == 1.5
+
+
+def test_sample_keyframe_at_zero_and_single():
+    s = KeyframeSequence([0.0, 1.0], [Q0, Q1])
+    np.testing.assert_allclose(s.sample(0.0, start=[0, 0, 0, 0]), Q0)
+    one = KeyframeSequence([0.2], [Q1])
+    np.testing.assert_allclose(one.sample(0.1, start=Q0), (np.array(Q0) + Q1) / 2)
+    np.testing.assert_allclose(one.sample(5.0), Q1)
+
+
+def test_joint_order_by_name():
+    names = ["left_knee_joint", "right_hip_joint", "left_hip_joint", "right_knee_joint"]
+    s = KeyframeSequence([1.0], [[4, 1, 3, 2]], joint_names=names)
+    np.testing.assert_array_equal(s.positions, [[1, 2, 3, 4]])
+
+
+@pytest.mark.parametrize("times,positions,names,match", [
+    ([0.5, 0.5], [Q0, Q1], JOINT_NAMES, r"keyframe 1: times must strictly increase"),
+    ([0.5, 0.4], [Q0, Q1], JOINT_NAMES, r"keyframe 1: times must strictly increase"),
+    ([-0.1], [Q0], JOINT_NAMES, r"keyframe 0: time -0.1 s is negative"),
+    ([0.5, math.nan], [Q0, Q1], JOINT_NAMES, r"keyframe 1: time is not finite"),
+    ([0.5], [[-0.3, math.nan, 0, 0]], JOINT_NAMES, r"keyframe 0: right_knee_joint is not finite"),
+    ([0.5, 1.0], [Q0, [-0.1, 0.5, 0.1, 0.1]], JOINT_NAMES, r"keyframe 1: left_hip_joint = 0.100000 rad is outside"),
+    ([], np.zeros((0, 4)), JOINT_NAMES, "no keyframes"),
+])
+def test_validation_names_the_problem(geometry, times, positions, names, match):
+    with pytest.raises(SequenceError, match=match):
+        KeyframeSequence(times, positions, joint_names=names).validate(geometry)
+
+
+def test_construction_errors():
+    with pytest.raises(SequenceError, match=r"unknown joint name\(s\) \['neck'\]"):
+        KeyframeSequence([1.0], [Q0], joint_names=["neck", "right_knee_joint", "left_hip_joint", "left_knee_joint"])
+    with pytest.raises(SequenceError, match="must name each"):
+        KeyframeSequence([1.0], [Q0], joint_names=JOINT_NAMES[:3] + JOINT_NAMES[:1])
+    with pytest.raises(SequenceError, match=r"shape \(2, 4\)"):
+        KeyframeSequence([1.0, 2.0], [Q0])
+
+
+def test_too_long_for_firmware(geometry):
+    n = geometry.max_keyframes + 1
+    s = KeyframeSequence(np.arange(1, n + 1) * 0.1, np.tile(Q0, (n, 1)))
+    with pytest.raises(SequenceError, match=f"{n} keyframes, more than the {geometry.max_keyframes}"):
+        s.validate(geometry)
+    KeyframeSequence(s.times[:-1], s.positions[:-1]).validate(geometry)
+
+
+def test_msg_round_trip_and_malformed():
+    from trajectory_msgs.msg import JointTrajectoryPoint
+    s = seq3()
+    msg = s.to_msg()
+    assert list(msg.joint_names) == list(JOINT_NAMES)
+    assert msg.points[1].time_from_start.sec == 1 and msg.points[1].time_from_start.nanosec == 0
+    assert msg.points[0].time_from_start.nanosec == 500_000_000
+    assert KeyframeSequence.from_msg(msg) == s
+    msg.points.append(JointTrajectoryPoint(positions=[0.0, 0.0]))
+    with pytest.raises(SequenceError, match="keyframe 3: 2 positions for 4 joint names"):
+        KeyframeSequence.from_msg(msg)
+
+
+def test_paper_gait_loads_and_solves(geometry, servos):
+    gait = load_gait("paper")
+    assert len(gait.keyframes) == 8
+    assert gait.order(1) == ["stand_up", "lean_right_first", "slide_back_first", "lean_left", "slide_back_left",
+                             "lean_right", "slide_back_right", "stand_down"]
+    times, poses, names = gait.task_sequence("real", cycles=1)
+    np.testing.assert_allclose(np.diff(np.concatenate([[0], times])), [0.3, 0.3, 0.1, 0.3, 0.1, 0.3, 0.1, 0.3])
+    seq = gait.joint_sequence("real", cycles=2)
+    assert len(seq) == 12 and seq.names[3] == "lean_left"
+    # the joint sequence reaches the IK targets: leg lengths exactly, step differences to grid precision
+    back = forward(seq.positions, geometry)
+    _, poses, _ = gait.task_sequence("real", cycles=2)
+    np.testing.assert_allclose(back[:, :2], poses[:, :2], atol=1e-12)
+    np.testing.assert_allclose(back[:, 2:], poses[:, 2:], atol=2.5e-3)
+    analytic = gait.joint_sequence("real", cycles=2, method="analytic")
+    np.testing.assert_allclose(forward(analytic.positions, geometry), poses, atol=1e-12)
+    servos.to_pulse(seq.positions)  # every keyframe is inside the servos' hard limits
+    assert set(gait.profiles) >= {"sim", "real"}
+
+
+GOOD = """
+keyframes:
+  a: {hip_z: 0.083, alpha: 0.0, stepp_diff_1: 0.0, stepp_diff_2: 0.0}
+  b: {hip_z: 0.083, alpha: 0.2, stepp_diff_1: 0.0, stepp_diff_2: 0.0}
+sequence: {start: [a], cycle: [b, a], end: [], cycles: 2}
+profiles:
+  real: {durations: {a: 0.3, b: 0.2}}
+"""
+
+
+@pytest.mark.parametrize("old,new,match", [
+    ("hip_z: 0.083, alpha: 0.2", "hip_z: .nan, alpha: 0.2", r"'keyframes.b.hip_z' must be a finite number"),
+    ("alpha: 0.2, stepp_diff_1", "alpha: 0.2, hipz: 1, stepp_diff_1", r"'keyframes.b' has unknown key\(s\) \['hipz'\]"),
+    ("cycle: [b, a]", "cycle: [b, c]", r"'sequence.cycle' names unknown keyframe 'c'"),
+    ("cycles: 2", "cycles: -1", r"'sequence.cycles' must be an integer >= 0"),
+    ("b: 0.2}", "b: 0}", r"'profiles.real.durations.b' must be a duration > 0 s"),
+    ("b: 0.2}", "x: 0.2}", r"'profiles.real.durations' names unknown keyframe 'x'"),
+    ("keyframes:", "keyframes: []\nold:", r"'keyframes' must be a non-empty mapping"),
+    ("{start: [a]", "{start: [a", "invalid YAML"),
+])
+def test_gait_rejections(tmp_path, old, new, match):
+    p = tmp_path / "g.yaml"
+    p.write_text(GOOD)
+    load_gait(p).joint_sequence("real")
+    assert old in GOOD
+    p.write_text(GOOD.replace(old, new))
+    with pytest.raises(GaitError, match=match):
+        load_gait(p)
+
+
+def test_gait_unreachable_keyframe_named(tmp_path):
+    p = tmp_path / "g.yaml"
+    p.write_text(GOOD.replace("a: {hip_z: 0.083", "a: {hip_z: 0.2"))
+    gait = load_gait(p)
+    with pytest.raises(GaitError, match=r"keyframe 'a' is unreachable: .*stretched leg"):
+        gait.joint_sequence("real")
+    with pytest.raises(GaitError, match=r"no timing profile 'sim'"):
+        gait.task_sequence("sim")
+    with pytest.raises(GaitError, match="cannot read"):
+        load_gait(tmp_path / "nope.yaml")

@@ -1,0 +1,99 @@
+"""Across processes over real DDS: keyframe_publisher, ik_node, the script API."""
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from trajectory_msgs.msg import JointTrajectory
+
+from conftest import ROOT, spin_for
+from watschel_ik import POSE_NAMES, inverse
+from watschel_ik.ros import TASK_TOPIC, TOPIC, sequence_qos
+from watschel_keyframes import KeyframeSequence, load_gait
+from watschel_keyframes.sequence import trajectory_msg
+
+
+def subscribe(node, topic=TOPIC):
+    got = []
+    node.create_subscription(JointTrajectory, topic, got.append, sequence_qos())
+    return got
+
+
+def test_publisher_node_sends_exact_sequence(start_node, ros_node):
+    node, _, ex = ros_node
+    got = subscribe(node)
+    proc = start_node("watschel_keyframes.publisher_node", {"gait": "paper", "profile": "real", "cycles": 3})
+    assert spin_for(ex, lambda: got, 20), proc.output()
+    seq = KeyframeSequence.from_msg(got[0])
+    expected = load_gait("paper").joint_sequence("real", 3)
+    np.testing.assert_array_equal(seq.positions, expected.positions)
+    np.testing.assert_allclose(seq.times, expected.times, atol=1e-9)
+    assert "published gait 'paper' profile 'real': 16 keyframes" in proc.output()
+
+
+def test_late_subscriber_gets_latched_sequence(start_node, ros_node):
+    node, _, ex = ros_node
+    proc = start_node("watschel_keyframes.publisher_node", {"profile": "sim", "cycles": 1})
+    assert proc.wait_for_output("published gait", 20), proc.output()
+    time.sleep(0.5)
+    got = subscribe(node)  # subscribes after the one and only publish
+    assert spin_for(ex, lambda: got, 10)
+    assert len(got[0].points) == 8
+
+
+def test_publisher_rejects_bad_gait(start_node, ros_node, tmp_path):
+    node, _, ex = ros_node
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((ROOT / "config/gaits/paper.yaml").read_text().replace("hip_z: 0.078", "hip_z: 0.2", 1))
+    got = subscribe(node)
+    proc = start_node("watschel_keyframes.publisher_node", {"gait": str(bad)})
+    assert proc.wait_for_output("not publishing", 20), proc.output()
+    assert "keyframe 'slide_back_first' is unreachable" in proc.output()
+    assert not spin_for(ex, lambda: got, 2.0)
+    assert proc.proc.poll() is None  # the node keeps running, waiting for a valid parameter
+
+
+def test_ik_node_converts_task_sequence(start_node, ros_node, geometry, servos):
+    node, _, ex = ros_node
+    got = subscribe(node)
+    pub = node.create_publisher(JointTrajectory, TASK_TOPIC, sequence_qos())
+    times, poses, _ = load_gait("paper").task_sequence("real", 1)
+    order = [3, 0, 2, 1]  # any joint-name order is accepted
+    pub.publish(trajectory_msg(times, poses[:, order], [POSE_NAMES[i] for i in order]))
+    proc = start_node("watschel_ik.ik_node", {"method": "analytic"})
+    assert spin_for(ex, lambda: got, 20), proc.output()
+    seq = KeyframeSequence.from_msg(got[0])
+    np.testing.assert_allclose(seq.positions, inverse(poses, geometry, "analytic"), atol=1e-12)
+    np.testing.assert_allclose(seq.times, times, atol=1e-9)
+
+
+def test_ik_node_rejects_unreachable_keyframe(start_node, ros_node):
+    node, _, ex = ros_node
+    got = subscribe(node)
+    pub = node.create_publisher(JointTrajectory, TASK_TOPIC, sequence_qos())
+    poses = np.array([[0.083, 0.0, 0.0, 0.0], [0.083, 0.0, 0.0, 0.06]])
+    pub.publish(trajectory_msg([0.5, 1.0], poses, POSE_NAMES))
+    proc = start_node("watschel_ik.ik_node")
+    assert proc.wait_for_output("rejected task sequence", 20), proc.output()
+    assert "keyframe 1 unreachable" in proc.output() and "leg 2 (left)" in proc.output()
+    assert not spin_for(ex, lambda: got, 2.0)
+
+
+def test_script_api_example(ros_node):
+    node, _, ex = ros_node
+    got = subscribe(node)
+    p = subprocess.Popen([sys.executable, str(ROOT / "examples/publish_sequence.py"), "--cycles", "2"],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert spin_for(ex, lambda: got, 20)
+    out, _ = p.communicate(timeout=20)
+    assert p.returncode == 0, out
+    assert "published 12 keyframes" in out and "to 1 subscriber(s)" in out
+    assert len(got[0].points) == 12
+
+
+def test_script_api_rejects_invalid_sequence():
+    from watschel_keyframes import SequenceError
+    from watschel_keyframes.ros import publish_sequence
+    with pytest.raises(SequenceError, match="right_hip_joint"):
+        publish_sequence(KeyframeSequence([1.0], [[0.5, 0, 0, 0]]), timeout=0.1)

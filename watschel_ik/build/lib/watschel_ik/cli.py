@@ -1,0 +1,79 @@
+"""watschel-ik: inverse or forward kinematics from the command line.
+
+  watschel-ik --hip-z 0.083 --alpha 0.3 --stepp-diff 0.005 0.005 [--method grid|analytic] [--json]
+  watschel-ik --forward D11 D12 D21 D22 [--json]
+Exit status 2 with a one-line reason on bad or unreachable input.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from .config import JOINT_NAMES, load_geometry, load_servos
+from .kinematics import POSE_NAMES, forward, inverse
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        print(f"watschel-ik: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _finite(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def main(argv=None) -> int:
+    ap = _Parser(prog="watschel-ik", description="Watschel inverse/forward kinematics (SI units: m, rad).")
+    ap.add_argument("--hip-z", type=_finite, help="hip-centre height (m)")
+    ap.add_argument("--alpha", type=_finite, help="sideways lean, roll of the hip bar (rad)")
+    ap.add_argument("--stepp-diff", type=_finite, nargs=2, metavar=("S1", "S2"),
+                    help="foot x minus hip-end x, right and left (m)")
+    ap.add_argument("--method", choices=("grid", "analytic"), default="grid")
+    ap.add_argument("--forward", type=_finite, nargs=4, metavar=("D11", "D12", "D21", "D22"),
+                    help="joint angles (rad): print the pose instead")
+    ap.add_argument("--json", action="store_true", help="machine-readable output")
+    a = ap.parse_args(argv)
+    try:
+        g, cal = load_geometry(), load_servos()
+        if a.forward is not None:
+            if any(v is not None for v in (a.hip_z, a.alpha, a.stepp_diff)):
+                ap.error("--forward excludes --hip-z/--alpha/--stepp-diff")
+            deltas = np.array(a.forward)
+            bad = (deltas < g.lower) | (deltas > g.upper)
+            if bad.any():
+                j = int(np.argmax(bad))
+                raise ValueError(f"{JOINT_NAMES[j]} = {deltas[j]} rad is outside [{g.lower[j]:.4f}, {g.upper[j]:.4f}]")
+            pose = forward(deltas, g)
+        else:
+            if a.hip_z is None or a.alpha is None or a.stepp_diff is None:
+                ap.error("give --hip-z, --alpha and --stepp-diff S1 S2 (or --forward D11 D12 D21 D22)")
+            pose = np.array([a.hip_z, a.alpha, *a.stepp_diff])
+            deltas = inverse(pose, g, method=a.method, servos=cal)
+        pulses = cal.to_pulse(deltas)
+    except ValueError as e:  # UnreachableError, ConfigError, limits
+        print(f"watschel-ik: error: {e}", file=sys.stderr)
+        return 2
+    result = {
+        "pose": dict(zip(POSE_NAMES, map(float, pose))),
+        "joints": {n: {"rad": float(d), "deg": math.degrees(d), "pulse_us": int(p)}
+                   for n, d, p in zip(JOINT_NAMES, deltas, pulses)},
+    }
+    if a.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print("  ".join(f"{k} = {v:.5f}" for k, v in result["pose"].items()))
+        for n, j in result["joints"].items():
+            print(f"{n:17s} {j['rad']:+.5f} rad  {j['deg']:+8.3f} deg  {j['pulse_us']:5d} us")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,170 @@
+"""Watschel's kinematics: forward (paper eqs. 1-5) and inverse (eqs. 6-11).
+
+Conventions (REP 103: x forward, y left, z up):
+  deltas = [δ11, δ12, δ21, δ22]: absolute link angles from the hip frame's vertical, positive
+  moves the foot toward +x. Leg i hangs from its hip end; foot - hip end = (stepp_diff_i, 0, -l_i).
+  pose = [hip_z, alpha, stepp_diff_1, stepp_diff_2]: hip-centre height, roll of the hip bar
+  (alpha > 0: left end up, the body leans right over the right foot), foot x minus hip-end x.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .config import Geometry, ServoCalibration, load_geometry, load_servos
+
+POSE_NAMES = ("hip_z", "alpha", "stepp_diff_1", "stepp_diff_2")
+LEG_NAMES = ("right", "left")
+_TOL = 1e-12  # rad / m, numerical slack on limit checks
+
+
+class UnreachableError(ValueError):
+    """A pose no joint configuration inside the joint limits can reach."""
+
+    def __init__(self, message: str, index: tuple = (), leg: int | None = None):
+        super().__init__(message)
+        self.index = index
+        self.leg = leg
+
+
+def _where(index: tuple) -> str:
+    """'pose (3,)' inside a batch, 'pose' for a single one."""
+    return f"pose {index}" if index else "pose"
+
+
+def forward(deltas, geometry: Geometry | None = None) -> np.ndarray:
+    """Pose (..., 4) = [hip_z, alpha, stepp_diff_1, stepp_diff_2] for joint angles (..., 4)."""
+    g = geometry or load_geometry()
+    d = np.asarray(deltas, dtype=float)
+    d11, d12, d21, d22 = np.moveaxis(d, -1, 0)
+    l1 = g.l11 * np.cos(d11) + g.l12 * np.cos(d12)  # eq. (1), i = 1
+    l2 = g.l21 * np.cos(d21) + g.l22 * np.cos(d22)  # eq. (1), i = 2
+    s1 = g.l11 * np.sin(d11) + g.l12 * np.sin(d12)  # eq. (2)
+    s2 = g.l21 * np.sin(d21) + g.l22 * np.sin(d22)  # eq. (3)
+    alpha = np.arctan((l2 - l1) / g.l3)  # eq. (4)
+    hip_z = l1 * np.cos(alpha) + g.l3 / 2 * np.sin(alpha)  # eq. (5)
+    return np.stack([hip_z, alpha, s1, s2], axis=-1)
+
+
+def leg_lengths(pose, geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
+    """Leg lengths l_1, l_2 (foot to hip end, along the hip frame's vertical) for poses (..., 4)."""
+    hip_z, alpha = pose[..., 0], pose[..., 1]
+    l1 = (hip_z - geometry.l3 / 2 * np.sin(alpha)) / np.cos(alpha)  # eq. (6)
+    l2 = geometry.l3 * np.tan(alpha) + l1  # eq. (9)
+    return l1, l2
+
+
+def _leg_analytic(length, step, a, b):
+    """Closed form of a planar two-link chain: a cos δ1 + b cos δ2 = length, a sin δ1 + b sin δ2 = step.
+
+    The branch with δ2 >= δ1 (the knee bends one way). Returns (δ1, δ2, cos_gamma).
+    """
+    r2 = length**2 + step**2
+    cos_gamma = (r2 - a**2 - b**2) / (2 * a * b)  # law of cosines, gamma = δ2 - δ1
+    gamma = np.arccos(np.clip(cos_gamma, -1.0, 1.0))
+    phi = np.arctan2(step, length)  # direction of the foot from the hip end
+    d1 = phi - np.arctan2(b * np.sin(gamma), a + b * np.cos(gamma))
+    return d1, d1 + gamma, cos_gamma
+
+
+def _check(pose, g: Geometry):
+    """Analytic solution with reachability checks; raises UnreachableError naming index, leg, constraint."""
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape[-1:] != (4,):
+        raise ValueError(f"pose must have shape (..., 4) = {list(POSE_NAMES)}, got {pose.shape}")
+    bad = ~np.isfinite(pose)
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        raise ValueError(f"{_where(tuple(int(i) for i in idx[:-1]))}: {POSE_NAMES[idx[-1]]} is not finite")
+    alpha = pose[..., 1]
+    bad = np.abs(alpha) >= np.pi / 2
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise UnreachableError(f"{_where(idx)}: |alpha| = {abs(alpha[idx]):.4f} rad must be < pi/2", idx)
+    lengths = leg_lengths(pose, g)
+    out = np.empty(pose.shape)
+    links = ((g.l11, g.l12), (g.l21, g.l22))
+    for leg in (0, 1):
+        a, b = links[leg]
+        length, step = lengths[leg], pose[..., 2 + leg]
+        d1, d2, cos_gamma = _leg_analytic(length, step, a, b)
+        i, name = leg + 1, LEG_NAMES[leg]
+        j1, j2 = 2 * leg, 2 * leg + 1
+        checks = [
+            (length <= 0, lambda ix: f"leg length l_{i} = {length[ix]:.5f} m must be > 0"),
+            (cos_gamma > 1 + _TOL, lambda ix: (
+                f"foot {i} is {np.hypot(length[ix], step[ix]):.5f} m from its hip end, more than the stretched leg "
+                f"l_{i}1 + l_{i}2 = {a + b:.5f} m (l_{i} = {length[ix]:.5f} m, stepp_diff_{i} = {step[ix]:.5f} m)")),
+            ((d1 < g.lower[j1] - _TOL) | (d1 > g.upper[j1] + _TOL), lambda ix: (
+                f"l_{i} = {length[ix]:.5f} m with stepp_diff_{i} = {step[ix]:.5f} m needs delta{i}1 = {d1[ix]:.4f} rad, "
+                f"outside its limits [{g.lower[j1]:.4f}, {g.upper[j1]:.4f}]")),
+            ((d2 < g.lower[j2] - _TOL) | (d2 > g.upper[j2] + _TOL), lambda ix: (
+                f"l_{i} = {length[ix]:.5f} m with stepp_diff_{i} = {step[ix]:.5f} m needs delta{i}2 = {d2[ix]:.4f} rad, "
+                f"outside its limits [{g.lower[j2]:.4f}, {g.upper[j2]:.4f}]")),
+        ]
+        for mask, message in checks:
+            mask = np.asarray(mask)
+            if mask.any():
+                ix = tuple(int(k) for k in np.argwhere(mask)[0]) if mask.ndim else ()
+                raise UnreachableError(f"{_where(ix)}, leg {i} ({name}): {message(ix)}", ix, i)
+        out[..., j1] = np.clip(d1, g.lower[j1], g.upper[j1])  # clip only the _TOL slack
+        out[..., j2] = np.clip(d2, g.lower[j2], g.upper[j2])
+    return out, lengths
+
+
+def _leg_grid(length, step, grid, a, b, lo2, hi2):
+    """Paper's grid search for one leg, batched: δ_i1 over every servo pulse, δ_i2 from eq. (7)/(10).
+
+    length, step: (P,); grid: (G,) candidate δ_i1. Returns δ_i1, δ_i2 (P,) and a feasibility mask.
+    """
+    arg = (length[:, None] - a * np.cos(grid)[None, :]) / b  # eq. (7) / (10), arccos argument
+    feasible = np.abs(arg) <= 1.0 + 1e-9  # float slack at the stretched leg
+    d2 = np.arccos(np.clip(arg, -1.0, 1.0))
+    feasible &= (d2 >= lo2 - _TOL) & (d2 <= hi2 + _TOL)
+    residual = np.abs(a * np.sin(grid)[None, :] + b * np.sin(d2) - step[:, None])  # eq. (8) / (11)
+    residual = np.where(feasible, residual, np.inf)
+    best = np.argmin(residual, axis=1)
+    rows = np.arange(len(length))
+    return grid[best], np.clip(d2[rows, best], lo2, hi2), feasible[rows, best]
+
+
+def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
+            servos: ServoCalibration | None = None) -> np.ndarray:
+    """Joint angles (..., 4) [δ11, δ12, δ21, δ22] for poses (..., 4) [hip_z, alpha, stepp_diff_1, stepp_diff_2].
+
+    method="grid": the paper's search (eqs. 6-11) of δ_i1 over every integer-µs pulse of the servo,
+    δ_i2 from eq. (7)/(10): l_i (hence hip_z, alpha) is met exactly, stepp_diff_i to within the
+    grid's quantization (δ_i1 within one pulse step of the analytic solution).
+    method="analytic": the closed-form solution of the same equations.
+    Raises UnreachableError (a ValueError) naming the pose index, leg and violated constraint.
+    """
+    g = geometry or load_geometry()
+    exact, (l1, l2) = _check(pose, g)
+    if method == "analytic":
+        return exact
+    if method != "grid":
+        raise ValueError(f"method must be 'grid' or 'analytic', got {method!r}")
+    cal = servos or load_servos()
+    pose = np.asarray(pose, dtype=float)
+    flat = pose.reshape(-1, 4)
+    out = np.empty(flat.shape)
+    links = ((g.l11, g.l12), (g.l21, g.l22))
+    for leg, length in enumerate((l1.reshape(-1), l2.reshape(-1))):
+        j1, j2 = 2 * leg, 2 * leg + 1
+        grid = cal.grid(j1)
+        grid = grid[(grid >= g.lower[j1] - _TOL) & (grid <= g.upper[j1] + _TOL)]
+        a, b = links[leg]
+        d1, d2, ok = _leg_grid(length, flat[:, 2 + leg], grid, a, b, g.lower[j2], g.upper[j2])
+        if not ok.all():
+            k = int(np.argmin(ok))
+            ix = tuple(int(v) for v in np.unravel_index(k, pose.shape[:-1]))
+            raise UnreachableError(
+                f"{_where(ix)}, leg {leg + 1} ({LEG_NAMES[leg]}): no servo pulse of delta{leg + 1}1 gives a "
+                f"delta{leg + 1}2 inside its limits (l_{leg + 1} = {length[k]:.5f} m)", ix, leg + 1)
+        out[:, j1], out[:, j2] = d1, d2
+    return out.reshape(pose.shape)
+
+
+def grid_step(servos: ServoCalibration | None = None) -> np.ndarray:
+    """Angle of one pulse step (rad) per joint: the grid's quantization."""
+    cal = servos or load_servos()
+    return 1.0 / np.abs(cal.us_per_rad)
