@@ -97,3 +97,20 @@ def test_script_api_rejects_invalid_sequence():
     from watschel_keyframes.ros import publish_sequence
     with pytest.raises(SequenceError, match="right_hip_joint"):
         publish_sequence(KeyframeSequence([1.0], [[0.5, 0, 0, 0]]), timeout=0.1)
+
+
+def test_publisher_republishes_on_parameter_change(start_node, ros_node):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    node, _, ex = ros_node
+    got = subscribe(node)
+    proc = start_node("watschel_keyframes.publisher_node", {"cycles": 1})
+    assert spin_for(ex, lambda: got, 20), proc.output()
+    assert len(got[-1].points) == 8
+    client = node.create_client(SetParameters, "/keyframe_publisher/set_parameters")
+    assert client.wait_for_service(timeout_sec=10)
+    req = SetParameters.Request(parameters=[Parameter(
+        name="cycles", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=2))])
+    future = client.call_async(req)
+    assert spin_for(ex, lambda: future.done() and len(got) >= 2, 10), proc.output()
+    assert len(got[-1].points) == 12

@@ -4,6 +4,7 @@ rclpy is imported here and in the *_node modules only; the rest of watschel_ik i
 """
 from __future__ import annotations
 
+import signal
 import time
 
 import rclpy
@@ -27,15 +28,27 @@ def spin_until(node, predicate, timeout: float, executor=None) -> bool:
     return predicate()
 
 
-def run_node(node_factory, args=None) -> int:
-    """main() body shared by every Watschel node: init, spin, clean exit on Ctrl-C and SIGTERM."""
-    from rclpy.executors import ExternalShutdownException
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
 
-    rclpy.init(args=args)
+
+def run_node(node_factory, args=None, poll: float = 0.1) -> int:
+    """main() body shared by every Watschel node: init, spin, clean exit 0 on Ctrl-C and SIGTERM.
+
+    rclpy's own signal handlers are off: a SIGTERM that lands while rcl_init is still creating the
+    DDS participant could hang the process. A Python handler turns SIGTERM into KeyboardInterrupt, and
+    spinning in `poll`-second slices lets it run within that time.
+    """
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    signal.signal(signal.SIGTERM, _terminate)
     node = None
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = node_factory()
-        rclpy.spin(node)
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=poll)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
