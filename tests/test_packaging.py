@@ -1,5 +1,6 @@
 """Both install paths work: `colcon build` + the ament index (what `ros2 run` uses), and pip into a venv."""
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -95,8 +96,12 @@ def test_pip_install_into_fresh_venv(tmp_path):
     site = Path(subprocess.check_output([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                                         text=True).strip())
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    r = subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps",
-                        *[str(ROOT / p) for p in PACKAGES]], capture_output=True, text=True, timeout=300)
+    # build from a copy: an in-tree build would leave build/ folders in the source tree
+    src = tmp_path / "src"
+    for d in [*PACKAGES, "config"]:
+        shutil.copytree(ROOT / d, src / d, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+    r = subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", *[str(src / p) for p in PACKAGES]],
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     r = subprocess.run([str(venv / "bin" / "watschel-ik"), "--hip-z", "0.083", "--alpha", "0.3", "--stepp-diff",
                         "0.005", "0.005"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
