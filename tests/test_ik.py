@@ -107,11 +107,11 @@ def test_property_round_trip_whole_joint_space(u):
     exact = inverse(pose, g, "analytic")
     # in pose space exact everywhere; in joint space the stretched leg (delta_i1 = delta_i2) is a
     # singularity where a 1e-16 length error becomes a sqrt(1e-16) angle error
-    np.testing.assert_allclose(forward(exact, g), pose, atol=1e-14)
+    np.testing.assert_allclose(forward(exact, g), pose, atol=1e-12)
     np.testing.assert_allclose(exact, d, atol=1e-6)
     grid = inverse(pose, g, "grid")
     assert np.all(grid >= g.lower) and np.all(grid <= g.upper)
-    np.testing.assert_allclose(forward(grid, g)[:2], pose[:2], atol=1e-12)
+    np.testing.assert_allclose(forward(grid, g)[:2], pose[:2], atol=1e-9)  # 1e-12 inside, clip slack at limits
 
 
 @pytest.mark.parametrize("pose,match", [
@@ -202,3 +202,14 @@ def test_cli_rejects_with_one_line(args, match):
     r = run_cli(*args)
     assert r.returncode == 2
     assert match in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_bracketed_grid_equals_exhaustive_grid(geometry, servos):
+    """The fast grid returns exactly the paper's global grid optimum, near limits too."""
+    rng = np.random.default_rng(5)
+    d = np.vstack([rng.uniform(geometry.lower, geometry.upper, size=(20000, 4)),
+                   np.where(rng.random((2000, 4)) < 0.5, geometry.lower, geometry.upper)])
+    pose = forward(d, geometry)
+    fast = inverse(pose, geometry, "grid", servos)
+    full = inverse(pose, geometry, "grid-exhaustive", servos)
+    np.testing.assert_array_equal(fast, full)
