@@ -1,0 +1,212 @@
+"""Loader for the LIP parameter files (config/lip_paper.yaml, config/lip_kajita.yaml).
+
+The files are ROS 2 parameter files (``/**: ros__parameters: ...``) so that lip_node reads
+them with ``--params-file``; the CLI and the library read the same file through this module.
+Errors name the file, the key and what is wrong. No rclpy here.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import yaml
+
+from . import lip
+
+
+class LipConfigError(ValueError):
+    """A LIP parameter file or parameter value is missing, malformed or invalid."""
+
+
+@dataclass(frozen=True)
+class LipConfig:
+    """Every parameter of a LIP plan and of its mapping to Watschel (SI or plan units)."""
+
+    t_sup: float
+    z_c: float
+    step_x: tuple
+    step_y: tuple
+    g: float = lip.G
+    a: float = 10.0
+    b: float = 1.0
+    com: tuple = (0.0, 0.0)
+    com_velocity: tuple = (0.0, 0.0)
+    foot: tuple = (0.0, 0.0)
+    frame_id: str = "lip"
+    hip_z: float = 0.08             # m, mapping.hip_z
+    keyframes_per_phase: int = 2    # mapping.keyframes_per_phase
+    time_scale: float = 0.0         # mapping.time_scale, 0 = sqrt(hip_z / z_c)
+    x_scale: float = 0.0            # mapping.x_scale, m per plan unit along x, 0 = hip_z / z_c
+    reported_step_x: tuple = ()     # reported.step_x_modified: a publication's s_x*, for comparison
+    reported_step_y: tuple = ()     # reported.step_y_modified
+    source: str = ""
+
+    def plan(self) -> lip.LipPlan:
+        try:
+            return lip.plan(self.step_x, self.step_y, self.t_sup, self.z_c, a=self.a, b=self.b,
+                            com=self.com, com_velocity=self.com_velocity, foot=self.foot,
+                            g=self.g)
+        except ValueError as e:
+            raise LipConfigError(f"{self.source or 'parameters'}: {e}") from None
+
+    def task_keyframes(self, geometry=None, servos=None, method="grid"):
+        """The plan mapped to Watschel task-space keyframes (watschel_lip.mapping)."""
+        from .mapping import to_task_keyframes
+
+        return to_task_keyframes(self.plan(), geometry, hip_z=self.hip_z,
+                                 keyframes_per_phase=self.keyframes_per_phase,
+                                 time_scale=self.time_scale, x_scale=self.x_scale,
+                                 method=method, servos=servos)
+
+    def with_values(self, **values) -> "LipConfig":
+        """A copy with some parameters replaced (flat names as in PARAMETERS), validated."""
+        cfg = replace(self, **{_FIELD[k]: v for k, v in values.items()})
+        return validate(cfg)
+
+
+# Parameter name (as in the YAML / ROS parameter) -> kind, LipConfig field.
+PARAMETERS = {
+    "t_sup": ("float", "t_sup"),
+    "z_c": ("float", "z_c"),
+    "g": ("float", "g"),
+    "a": ("float", "a"),
+    "b": ("float", "b"),
+    "step_x": ("float_list", "step_x"),
+    "step_y": ("float_list", "step_y"),
+    "com": ("pair", "com"),
+    "com_velocity": ("pair", "com_velocity"),
+    "foot": ("pair", "foot"),
+    "frame_id": ("str", "frame_id"),
+    "mapping.hip_z": ("float", "hip_z"),
+    "mapping.keyframes_per_phase": ("int", "keyframes_per_phase"),
+    "mapping.time_scale": ("float", "time_scale"),
+    "mapping.x_scale": ("float", "x_scale"),
+    "reported.step_x_modified": ("optional_list", "reported_step_x"),
+    "reported.step_y_modified": ("optional_list", "reported_step_y"),
+}
+REQUIRED = ("t_sup", "z_c", "step_x", "step_y")
+_FIELD = {k: v[1] for k, v in PARAMETERS.items()}
+_FIELD.update({f.name: f.name for f in fields(LipConfig)})
+
+
+def _flatten(node, prefix=""):
+    out = {}
+    for key, value in node.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def _convert(path, name, kind, value):
+    where = f"{path}: '{name}'"
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise LipConfigError(f"{where} must be a finite number, got {value!r}")
+        return float(value)
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise LipConfigError(f"{where} must be an integer, got {value!r}")
+        return int(value)
+    if kind == "str":
+        if not isinstance(value, str) or not value:
+            raise LipConfigError(f"{where} must be a non-empty string, got {value!r}")
+        return value
+    if kind == "optional_list" and value is None:
+        return ()
+    if not isinstance(value, (list, tuple)):
+        raise LipConfigError(f"{where} must be a list of numbers, got {value!r}")
+    items = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise LipConfigError(f"{where}[{i}] must be a finite number, got {v!r}")
+        items.append(float(v))
+    if kind == "pair" and len(items) != 2:
+        raise LipConfigError(f"{where} must be a pair [x, y], got {len(items)} values")
+    if kind == "optional_list" and value is None:
+        return ()
+    if kind == "float_list" and not items:
+        raise LipConfigError(f"{where} must hold at least one step")
+    return tuple(items)
+
+
+def from_parameters(params: dict, source: str = "parameters") -> LipConfig:
+    """LipConfig from a flat dict {parameter name: value} (names as in PARAMETERS)."""
+    unknown = sorted(set(params) - set(PARAMETERS))
+    if unknown:
+        raise LipConfigError(f"{source}: unknown parameter(s) {unknown}; known: {sorted(PARAMETERS)}")
+    missing = [k for k in REQUIRED if k not in params]
+    if missing:
+        raise LipConfigError(f"{source}: missing parameter(s) {missing}")
+    values = {PARAMETERS[k][1]: _convert(source, k, PARAMETERS[k][0], v) for k, v in params.items()}
+    return validate(LipConfig(source=source, **values))
+
+
+def validate(cfg: LipConfig) -> LipConfig:
+    """Check the values together (lengths of the step lists, signs); returns cfg."""
+    src = cfg.source or "parameters"
+    if len(cfg.step_x) != len(cfg.step_y):
+        raise LipConfigError(f"{src}: 'step_x' has {len(cfg.step_x)} steps but 'step_y' has "
+                             f"{len(cfg.step_y)}: the step lists must have the same length")
+    for key, reported in (("reported.step_x_modified", cfg.reported_step_x),
+                          ("reported.step_y_modified", cfg.reported_step_y)):
+        if reported and len(reported) != len(cfg.step_x):
+            raise LipConfigError(f"{src}: '{key}' has {len(reported)} values for "
+                                 f"{len(cfg.step_x)} steps")
+    if not cfg.hip_z > 0:
+        raise LipConfigError(f"{src}: 'mapping.hip_z' must be > 0 m, got {cfg.hip_z}")
+    if cfg.keyframes_per_phase < 1:
+        raise LipConfigError(f"{src}: 'mapping.keyframes_per_phase' must be >= 1, "
+                             f"got {cfg.keyframes_per_phase}")
+    if cfg.time_scale < 0:
+        raise LipConfigError(f"{src}: 'mapping.time_scale' must be >= 0 (0 = dynamic "
+                             f"similarity), got {cfg.time_scale}")
+    if cfg.x_scale < 0:
+        raise LipConfigError(f"{src}: 'mapping.x_scale' must be >= 0 (0 = hip_z / z_c), "
+                             f"got {cfg.x_scale}")
+    cfg.plan()  # every LIP parameter check (t_sup, z_c, a, b, g) lives in lip.plan
+    return cfg
+
+
+def default_config(name: str = "lip_paper.yaml") -> Path:
+    """config/<name> beside watschel.yaml (watschel_ik.config.config_dir), else this
+    package's installed share/watschel_lip/config/<name>."""
+    from watschel_ik.config import config_dir
+
+    path = config_dir() / name
+    if not path.is_file():
+        try:
+            from ament_index_python.packages import get_package_share_directory
+
+            path = Path(get_package_share_directory("watschel_lip")) / "config" / name
+        except Exception:  # not in an ament index: keep the first location for the error
+            pass
+    return path
+
+
+def load_config(path: str | os.PathLike | None = None) -> LipConfig:
+    """Read a LIP parameter file (None: config/lip_paper.yaml); its parameters sit under
+    ``/**: ros__parameters:`` (or any single node name), or at the top level."""
+    path = default_config() if path is None else Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise LipConfigError(f"{path}: cannot read: {e.strerror or e}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise LipConfigError(f"{path}: invalid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise LipConfigError(f"{path}: top level must be a mapping, got {type(data).__name__}")
+    if len(data) == 1:
+        (node_name, node), = data.items()
+        if isinstance(node, dict) and "ros__parameters" in node:
+            data = node["ros__parameters"]
+            if not isinstance(data, dict):
+                raise LipConfigError(f"{path}: '{node_name}.ros__parameters' must be a mapping")
+    return from_parameters(_flatten(data), source=str(path))
