@@ -4,7 +4,7 @@
 Baseline, written the way the authors' workspace does it: for every pose and leg, a 10^4-point
 grid over delta_i1, eq. (7)/(10) per point, the feasible points filtered and the best kept in
 Python. Same poses, same run; prints poses/s and speed-up ratios, and each method's accuracy
-(stepp_diff error after forward kinematics, leg-length error).
+(largest foot position error, as solved and as commanded in integer servo pulses).
 """
 import argparse
 import math
@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from watschel_ik import forward, inverse, load_geometry, load_servos
+from watschel_ik import forward, inverse, leg_lengths, load_geometry, load_servos
 
 
 def baseline_inverse(pose, g, n_grid=10_000):
@@ -40,11 +40,18 @@ def rate(fn, n):
     return n / (time.perf_counter() - t), result
 
 
+def foot_error(q, pose, g):
+    """Largest distance (m) between a foot and its target, in the leg's x-z plane (eqs. 1-3, 6, 9)."""
+    target_l = np.stack(leg_lengths(pose, g), axis=-1)
+    l = np.stack([g.l11 * np.cos(q[..., 0]) + g.l12 * np.cos(q[..., 1]),
+                  g.l21 * np.cos(q[..., 2]) + g.l22 * np.cos(q[..., 3])], axis=-1)
+    s = forward(q, g)[..., 2:]
+    return np.hypot(l - target_l, s - pose[..., 2:]).max()
+
+
 def errors(q, pose, g, cal):
-    """(stepp_diff error as solved, stepp_diff error as commanded: every joint rounded to its integer pulse)."""
-    solved = np.abs(forward(q, g)[..., 2:] - pose[..., 2:]).max()
-    commanded = forward(cal.to_angle(cal.to_pulse(q)), g)
-    return solved, np.abs(commanded[..., 2:] - pose[..., 2:]).max()
+    """(foot error as solved, as commanded: every joint rounded to its integer servo pulse)."""
+    return foot_error(q, pose, g), foot_error(cal.to_angle(cal.to_pulse(q)), pose, g)
 
 
 def main():
@@ -60,18 +67,19 @@ def main():
     r_base, q_base = rate(lambda: np.array([baseline_inverse(p, g) for p in poses[:nb]]), nb)
     rows = [("baseline (Python, 1e4 grid)", r_base, q_base)]
     for method, label in (("grid-exhaustive", "grid, every pulse (numpy)"), ("grid", "grid, bracketed (numpy)"),
+                          ("lattice", "lattice, both joints on pulses"),
                           ("analytic", "analytic (closed form)")):
         r, res = rate(lambda: inverse(poses, g, method, cal), a.poses)
         rows.append((label, r, res))
     print(f"{a.poses} random poses; baseline on the first {nb}. Grid points per leg: baseline 10000 (linspace), "
           f"pulse grid {len(cal.grid(0))}/{len(cal.grid(2))} (every integer-us servo pulse)")
-    print(f"{'solver':<30}{'poses/s':>11}{'ratio':>10}   {'stepp_diff err [m]: solved':>27}{'as commanded':>14}")
+    print(f"{'solver':<30}{'poses/s':>11}{'ratio':>10}   {'foot error [m]: solved':>27}{'as commanded':>14}")
     for name, r, res in rows:
         e = errors(res[:nb], poses[:nb], g, cal)
         print(f"{name:<30}{r:11.0f}{r / r_base:9.0f}x   {e[0]:27.2e}{e[1]:14.2e}")
     print("(errors over the same poses; 'as commanded' rounds every joint to its servo pulse, what the robot gets)")
     print(f"RATIO grid/baseline = {rows[2][1] / r_base:.0f}x, grid-exhaustive/baseline = {rows[1][1] / r_base:.0f}x, "
-          f"analytic/baseline = {rows[3][1] / r_base:.0f}x")
+          f"lattice/baseline = {rows[3][1] / r_base:.0f}x, analytic/baseline = {rows[4][1] / r_base:.0f}x")
 
 
 if __name__ == "__main__":

@@ -213,3 +213,25 @@ def test_bracketed_grid_equals_exhaustive_grid(geometry, servos):
     fast = inverse(pose, geometry, "grid", servos)
     full = inverse(pose, geometry, "grid-exhaustive", servos)
     np.testing.assert_array_equal(fast, full)
+
+
+def test_lattice_on_pulses_and_no_worse_than_rounding(geometry, servos):
+    """method='lattice': every joint on an integer pulse, each foot at least as close to its target as
+    rounding the closed-form solution to pulses would put it."""
+    from watschel_ik import leg_lengths
+    g = geometry
+    rng = np.random.default_rng(6)
+    pose = forward(rng.uniform(g.lower + 0.01, g.upper - 0.01, size=(5000, 4)), g)
+    lat = inverse(pose, g, "lattice", servos)
+    p = servos.to_pulse_float(lat)
+    np.testing.assert_allclose(p, np.rint(p), atol=1e-6)
+    rounded = servos.to_angle(servos.to_pulse(inverse(pose, g, "analytic")))
+    target_l = np.stack(leg_lengths(pose, g), axis=-1)
+
+    def foot_err(q):
+        l = np.stack([g.l11 * np.cos(q[:, 0]) + g.l12 * np.cos(q[:, 1]),
+                      g.l21 * np.cos(q[:, 2]) + g.l22 * np.cos(q[:, 3])], axis=-1)
+        return np.hypot(l - target_l, forward(q, g)[:, 2:] - pose[:, 2:])
+
+    assert np.all(foot_err(lat) <= foot_err(rounded) + 1e-15)
+    assert foot_err(lat).max() < 1e-4

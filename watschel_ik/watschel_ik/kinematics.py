@@ -146,6 +146,21 @@ def _leg_grid_bracketed(length, step, grid, a, b, lo2, hi2, d1_exact):
     return cand[rows, best], np.clip(d2[rows, best], lo2, hi2), feasible[rows, best]
 
 
+def _leg_lattice(length, step, grid1, grid2, a, b, d1_exact, d2_exact, width=2):
+    """Both joints on their servo pulse grids: the pair among the (2 width)^2 pulses around the
+    closed-form solution whose foot lands nearest the target (in metres, eqs. 1-3)."""
+    def near(grid, d):
+        hi = np.clip(np.searchsorted(grid, d), width, len(grid) - width)
+        return grid[hi[:, None] + np.arange(-width, width)[None, :]]  # (P, 2 width)
+    c1, c2 = near(grid1, d1_exact)[:, :, None], near(grid2, d2_exact)[:, None, :]
+    err = np.hypot(a * np.cos(c1) + b * np.cos(c2) - length[:, None, None],  # eq. (1)
+                   a * np.sin(c1) + b * np.sin(c2) - step[:, None, None])    # eq. (2) / (3)
+    k = np.argmin(err.reshape(len(length), -1), axis=1)
+    i, j = np.unravel_index(k, err.shape[1:])
+    rows = np.arange(len(length))
+    return c1[rows, i, 0], c2[rows, 0, j]
+
+
 def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
             servos: ServoCalibration | None = None) -> np.ndarray:
     """Joint angles (..., 4) [δ11, δ12, δ21, δ22] for poses (..., 4) [hip_z, alpha, stepp_diff_1, stepp_diff_2].
@@ -155,6 +170,8 @@ def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
     grid's quantization (δ_i1 within one pulse step of the analytic solution).
     method="grid-exhaustive": the same search evaluating every pulse for every pose (P x G arrays);
     "grid" gets the identical optimum from the two pulses bracketing the closed-form solution.
+    method="lattice" (beyond the paper): both joints on their pulse grids, the pulse pair around the
+    closed-form solution that puts the foot nearest its target: what the servos can actually do.
     method="analytic": the closed-form solution of the same equations.
     Raises UnreachableError (a ValueError) naming the pose index, leg and violated constraint.
     """
@@ -162,11 +179,12 @@ def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
     exact, (l1, l2) = _check(pose, g)
     if method == "analytic":
         return exact
-    if method not in ("grid", "grid-exhaustive"):
-        raise ValueError(f"method must be 'grid', 'grid-exhaustive' or 'analytic', got {method!r}")
+    if method not in ("grid", "grid-exhaustive", "lattice"):
+        raise ValueError(f"method must be 'grid', 'grid-exhaustive', 'lattice' or 'analytic', got {method!r}")
     cal = servos or load_servos()
     pose = np.asarray(pose, dtype=float)
     flat = pose.reshape(-1, 4)
+    ex = exact.reshape(-1, 4)
     out = np.empty(flat.shape)
     links = ((g.l11, g.l12), (g.l21, g.l22))
     for leg, length in enumerate((l1.reshape(-1), l2.reshape(-1))):
@@ -174,9 +192,14 @@ def inverse(pose, geometry: Geometry | None = None, method: str = "grid",
         grid = cal.grid(j1)
         grid = grid[(grid >= g.lower[j1] - _TOL) & (grid <= g.upper[j1] + _TOL)]
         a, b = links[leg]
+        if method == "lattice":
+            grid2 = cal.grid(j2)
+            grid2 = grid2[(grid2 >= g.lower[j2] - _TOL) & (grid2 <= g.upper[j2] + _TOL)]
+            out[:, j1], out[:, j2] = _leg_lattice(length, flat[:, 2 + leg], grid, grid2, a, b, ex[:, j1], ex[:, j2])
+            continue
         if method == "grid":
             d1, d2, ok = _leg_grid_bracketed(length, flat[:, 2 + leg], grid, a, b, g.lower[j2], g.upper[j2],
-                                             exact.reshape(-1, 4)[:, j1])
+                                             ex[:, j1])
         else:
             d1, d2, ok = _leg_grid(length, flat[:, 2 + leg], grid, a, b, g.lower[j2], g.upper[j2])
         if not ok.all():
