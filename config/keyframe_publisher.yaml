@@ -4,4 +4,4 @@
     gait: paper        # name in config/gaits/ or a path to a gait file
     profile: real      # timing profile in the gait file (real | sim | ...)
     cycles: -1         # repetitions of the gait's cycle; -1 = the gait file's count
-    method: grid       # IK: grid (the paper's search on the servo pulse grid) | analytic
+    method: grid       # IK: grid (the paper's search on the servo pulse grid) | lattice | analytic

@@ -1,6 +1,6 @@
 """watschel-ik: inverse or forward kinematics from the command line.
 
-  watschel-ik --hip-z 0.083 --alpha 0.3 --stepp-diff 0.005 0.005 [--method grid|analytic] [--json]
+  watschel-ik --hip-z 0.083 --alpha 0.3 --stepp-diff 0.005 0.005 [--method grid|lattice|analytic] [--json]
   watschel-ik --forward D11 D12 D21 D22 [--json]
 Exit status 2 with a one-line reason on bad or unreachable input.
 """
@@ -36,7 +36,8 @@ def main(argv=None) -> int:
     ap.add_argument("--alpha", type=_finite, help="sideways lean, roll of the hip bar (rad)")
     ap.add_argument("--stepp-diff", type=_finite, nargs=2, metavar=("S1", "S2"),
                     help="foot x minus hip-end x, right and left (m)")
-    ap.add_argument("--method", choices=("grid", "analytic"), default="grid")
+    ap.add_argument("--method", choices=("grid", "lattice", "analytic"), default="grid",
+                    help="grid: the paper's search; lattice: both joints on servo pulses; analytic: closed form")
     ap.add_argument("--forward", type=_finite, nargs=4, metavar=("D11", "D12", "D21", "D22"),
                     help="joint angles (rad): print the pose instead")
     ap.add_argument("--json", action="store_true", help="machine-readable output")
@@ -63,13 +64,16 @@ def main(argv=None) -> int:
         return 2
     result = {
         "pose": dict(zip(POSE_NAMES, map(float, pose))),
+        "achieved": dict(zip(POSE_NAMES, map(float, forward(cal.to_angle(pulses), g)))),
         "joints": {n: {"rad": float(d), "deg": math.degrees(d), "pulse_us": int(p)}
                    for n, d, p in zip(JOINT_NAMES, deltas, pulses)},
     }
     if a.json:
         print(json.dumps(result, indent=2))
     else:
-        print("  ".join(f"{k} = {v:.5f}" for k, v in result["pose"].items()))
+        print("pose:      " + "  ".join(f"{k} = {v:+.5f}" for k, v in result["pose"].items()))
+        print("commanded: " + "  ".join(f"{k} = {v:+.5f}" for k, v in result["achieved"].items())
+              + "  (FK of the integer pulses)")
         for n, j in result["joints"].items():
             print(f"{n:17s} {j['rad']:+.5f} rad  {j['deg']:+8.3f} deg  {j['pulse_us']:5d} us")
     return 0
