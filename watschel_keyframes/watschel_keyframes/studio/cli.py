@@ -1,0 +1,68 @@
+"""watschel-studio: open the keyframe studio (a local web page) on a gait file.
+
+    watschel-studio [--gait FILE] [--port N] [--no-browser]
+
+Runs until Ctrl-C or SIGTERM. Without ROS 2 everything but "Publish" works; without the MuJoCo
+twin (watschel_sim) everything but the physics preview works.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import webbrowser
+
+
+def _port(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--port must be an integer, got {text!r}") from None
+    if not 1 <= n <= 65535:
+        raise argparse.ArgumentTypeError(f"--port must be in 1..65535, got {n}")
+    return n
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="watschel-studio", description=__doc__.splitlines()[0])
+    ap.add_argument("--gait", default="paper",
+                    help="gait file to edit, or a name in config/gaits/ (default: paper)")
+    ap.add_argument("--port", type=_port, default=8080, help="HTTP port (default 8080; the next free one if taken)")
+    ap.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine only)")
+    ap.add_argument("--no-browser", action="store_true", help="do not open a browser window")
+    ap.add_argument("--urdf", default=None, help="robot description (default: urdf/watschel.urdf)")
+    ap.add_argument("--foot", default=None, help="foot design of the physics preview (default: config/feet.yaml's)")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    from watschel_ik.config import ConfigError
+
+    from .app import Studio
+    from .model import StudioError
+
+    try:
+        studio = Studio(args.gait, host=args.host, port=args.port, urdf=args.urdf, foot=args.foot)
+    except (StudioError, ConfigError) as e:
+        print(f"watschel-studio: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"watschel-studio: cannot serve on {args.host}:{args.port}: {e}", file=sys.stderr)
+        return 2
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    print(f"watschel-studio: editing {studio.doc.path} at {studio.url}", flush=True)
+    if not args.no_browser:
+        webbrowser.open(studio.url)
+    try:
+        done.wait()
+    finally:
+        studio.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
