@@ -12,12 +12,12 @@ import os
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-import yaml
+from watschel_ik.config import ConfigError, config_dir, read_yaml
 
 from . import lip
 
 
-class LipConfigError(ValueError):
+class LipConfigError(ConfigError):
     """A LIP parameter file or parameter value is missing, malformed or invalid."""
 
 
@@ -174,19 +174,9 @@ def validate(cfg: LipConfig) -> LipConfig:
 
 
 def default_config(name: str = "lip_paper.yaml") -> Path:
-    """config/<name> beside watschel.yaml (watschel_ik.config.config_dir), else this
-    package's installed share/watschel_lip/config/<name>."""
-    from watschel_ik.config import config_dir
-
-    path = config_dir() / name
-    if not path.is_file():
-        try:
-            from ament_index_python.packages import get_package_share_directory
-
-            path = Path(get_package_share_directory("watschel_lip")) / "config" / name
-        except Exception:  # not in an ament index: keep the first location for the error
-            pass
-    return path
+    """config/<name> beside watschel.yaml (watschel_ik.config.config_dir: every config file is
+    installed there)."""
+    return config_dir() / name
 
 
 def load_config(path: str | os.PathLike | None = None) -> LipConfig:
@@ -194,15 +184,9 @@ def load_config(path: str | os.PathLike | None = None) -> LipConfig:
     ``/**: ros__parameters:`` (or any single node name), or at the top level."""
     path = default_config() if path is None else Path(path)
     try:
-        text = path.read_text()
-    except OSError as e:
-        raise LipConfigError(f"{path}: cannot read: {e.strerror or e}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise LipConfigError(f"{path}: invalid YAML: {e}") from None
-    if not isinstance(data, dict):
-        raise LipConfigError(f"{path}: top level must be a mapping, got {type(data).__name__}")
+        data = read_yaml(path)
+    except ConfigError as e:
+        raise LipConfigError(str(e)) from None
     if len(data) == 1:
         (node_name, node), = data.items()
         if isinstance(node, dict) and "ros__parameters" in node:
