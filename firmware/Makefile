@@ -1,0 +1,71 @@
+# Watschel firmware (ATmega328P, 16 MHz), its host unit tests, fuzzer and simavr harness.
+#   make            ELF + HEX (prints flash/RAM use) and the emulator harness build/avr_sim
+#   make test       host unit tests of the portable core
+#   make fuzz       frame parser + command handling under libFuzzer, ASan/UBSan (FUZZ_SECONDS=600)
+#   make gen        regenerate gen/ws_config.h from ../config (check-gen: fail if out of date)
+MCU := atmega328p
+F_CPU := 16000000UL
+BUILD := build
+PYTHON ?= $(if $(wildcard ../.venv/bin/python),../.venv/bin/python,python3)
+FUZZ_SECONDS ?= 600
+
+CORE := core/ws_crc.c core/ws_parser.c core/ws_store.c core/ws_player.c core/ws_app.c
+AVR_SRC := avr/main.c avr/uart.c avr/servo.c
+HDRS := $(wildcard core/*.h avr/*.h) gen/ws_config.h
+INC := -Icore -Igen -Iavr
+
+AVR_CC := avr-gcc
+AVR_CFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -Os -std=gnu99 -Wall -Wextra -Werror -ffunction-sections \
+	-fdata-sections -fshort-enums $(INC)
+AVR_LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections
+HOST_CFLAGS := -std=c99 -O1 -g -Wall -Wextra -Werror -Icore -Igen
+SIM_CFLAGS := -std=gnu99 -O2 -Wall -Wextra $(shell pkg-config --cflags simavr 2>/dev/null)
+SIM_LIBS := $(shell pkg-config --libs simavr 2>/dev/null || echo -lsimavr) -lelf -lutil -lpthread
+
+.PHONY: all size test fuzz fuzz-build gen check-gen clean
+all: $(BUILD)/watschel.hex $(BUILD)/avr_sim size
+
+$(BUILD)/watschel.elf: $(CORE) $(AVR_SRC) $(HDRS) | $(BUILD)
+	$(AVR_CC) $(AVR_CFLAGS) $(AVR_LDFLAGS) -o $@ $(CORE) $(AVR_SRC)
+
+$(BUILD)/watschel.hex: $(BUILD)/watschel.elf
+	avr-objcopy -O ihex -R .eeprom $< $@
+
+# Flash = .text + .data; static RAM = .data + .bss (the stack gets the rest of the 2048 bytes).
+size: $(BUILD)/watschel.elf
+	@avr-size -A $< | awk '/^\.text/{t=$$2} /^\.data/{d=$$2} /^\.bss/{b=$$2} \
+	END{printf "flash: %d of 32768 bytes (%.1f%%)\nram: %d of 2048 bytes static (%.1f%%), %d left for the stack\n", \
+	t+d, 100*(t+d)/32768, d+b, 100*(d+b)/2048, 2048-d-b}'
+
+$(BUILD)/avr_sim: sim/avr_sim.c | $(BUILD)
+	$(CC) $(SIM_CFLAGS) -o $@ $< $(SIM_LIBS)
+
+$(BUILD)/test_core: test/test_core.c $(CORE) $(HDRS) | $(BUILD)
+	$(CC) $(HOST_CFLAGS) -fsanitize=address,undefined -o $@ test/test_core.c $(CORE)
+
+test: $(BUILD)/test_core
+	$(BUILD)/test_core
+
+$(BUILD)/fuzz_parser: fuzz/fuzz_parser.c $(CORE) $(HDRS) | $(BUILD)
+	clang -g -O1 -Icore -Igen -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+		-o $@ fuzz/fuzz_parser.c $(CORE)
+
+fuzz-build: $(BUILD)/fuzz_parser
+
+fuzz: $(BUILD)/fuzz_parser
+	mkdir -p $(BUILD)/corpus
+	$(PYTHON) fuzz/make_seeds.py $(BUILD)/seeds
+	$(BUILD)/fuzz_parser -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -artifact_prefix=$(BUILD)/ \
+		$(BUILD)/corpus $(BUILD)/seeds
+
+gen:
+	$(PYTHON) tools/gen_config.py
+
+check-gen:
+	$(PYTHON) tools/gen_config.py --check
+
+$(BUILD):
+	mkdir -p $@
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,95 @@
+/* Watschel servo firmware: the portable core (core/) on the ATmega328P. */
+#include <avr/eeprom.h>
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <util/atomic.h>
+#include "board.h"
+#include "ws_app.h"
+#include "ws_hal.h"
+
+static ws_app_t app;
+static volatile uint32_t ms;
+
+void clock_init(void)
+{
+    /* Timer0 CTC, clk/64, OCR0A 249: exactly 1 ms at 16 MHz. */
+    TCCR0A = _BV(WGM01);
+    OCR0A = (uint8_t)(F_CPU / 64 / 1000 - 1);
+    TIMSK0 = _BV(OCIE0A);
+    TCCR0B = _BV(CS01) | _BV(CS00);
+}
+
+ISR(TIMER0_COMPA_vect)
+{
+    ms++;
+}
+
+uint32_t clock_ms(void)
+{
+    uint32_t v;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { v = ms; }
+    return v;
+}
+
+void ws_hal_send(const uint8_t *data, uint8_t len) { uart_write(data, len); }
+void ws_hal_eeprom_read(uint16_t addr, uint8_t *dst, uint16_t len)
+{
+    eeprom_read_block(dst, (const void *)(uintptr_t)addr, len);
+}
+void ws_hal_eeprom_write(uint16_t addr, const uint8_t *src, uint16_t len)
+{
+    eeprom_update_block(src, (void *)(uintptr_t)addr, len);
+}
+
+/* Stack headroom: paint the free RAM at reset, count the paint still there (STATUS). */
+extern uint8_t _end, __stack;
+#define PAINT 0xC5
+__attribute__((naked, used, section(".init3"))) static void paint_stack(void)
+{
+    for (uint8_t *p = &_end; p <= &__stack; p++)
+        *p = PAINT;
+}
+
+uint16_t ws_hal_stack_free(void)
+{
+    const uint8_t *p = &_end;
+    while (p <= &__stack && *p == PAINT)
+        p++;
+    return (uint16_t)(p - &_end);
+}
+
+uint16_t ws_hal_late_edges(void) { return servo_late_edges(); }
+uint16_t ws_hal_rx_overruns(void) { return uart_overruns(); }
+
+int main(void)
+{
+    ws_app_init(&app);
+    clock_init();
+    servo_init(app.pulses);   /* frame 0: home pose (or the held pose of an autoplay) */
+    uart_init();
+    sei();
+    for (;;) {
+        uint8_t b, busy = 0;
+        uint32_t now = servo_frame();
+        if (now != 0xFFFFFFFFUL && app.computed_for != now + 1) {
+            uint16_t out[WS_SERVO_COUNT];
+            ws_app_frame(&app, now + 1, out);
+            if (!servo_set(now + 1, out) && app.player.state == WS_STATE_PLAYING && app.late_frames != 0xFFFFu)
+                app.late_frames++;   /* too late for that frame: the loop computes the next */
+            busy = 1;
+        }
+        while (uart_getc(&b)) {
+            ws_app_rx(&app, b, clock_ms());
+            busy = 1;
+        }
+        if (!busy) {
+            cli();
+            set_sleep_mode(SLEEP_MODE_IDLE);
+            sleep_enable();
+            sei();
+            sleep_cpu();   /* any interrupt (1 ms clock, byte, servo edge) wakes us */
+            sleep_disable();
+        }
+    }
+}

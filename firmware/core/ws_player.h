@@ -1,0 +1,34 @@
+/* Playback: the pulses of each 20 ms servo frame by linear interpolation, with the semantics of
+ * KeyframeSequence.sample: from the pose held at start to keyframe 0 over [0, t0], then keyframe
+ * to keyframe, holding the last. Portable (AVR and host). */
+#ifndef WS_PLAYER_H
+#define WS_PLAYER_H
+#include <stdint.h>
+#include "ws_store.h"
+
+#define WS_FRAME_MS (WS_FRAME_PERIOD_US / 1000)
+
+typedef struct {
+    uint8_t state;
+    ws_slot_t slot;                   /* the keyframes being played */
+    uint16_t repeat, cycle;           /* repeat 0: forever */
+    uint32_t start_frame, duration_ms, t_ms;
+    uint16_t start[WS_SERVO_COUNT];   /* pose held when PLAY came */
+    uint16_t hold[WS_SERVO_COUNT];    /* pose held while not playing */
+    uint16_t k;                       /* cursor: segment (keyframe k-1, keyframe k] */
+    uint32_t tk0, tk1;                /* times of keyframes k-1 and k (ms, within the cycle) */
+    uint16_t p0[WS_SERVO_COUNT], p1[WS_SERVO_COUNT];
+    uint16_t kf0[WS_SERVO_COUNT], last[WS_SERVO_COUNT];
+    uint32_t t0;
+} ws_player_t;
+
+void ws_player_init(ws_player_t *pl, const uint16_t home[WS_SERVO_COUNT]);
+/* Start playing slot from frame start_frame on, from pose `from`; returns duration (ms). */
+uint32_t ws_player_play(ws_player_t *pl, const ws_store_t *s, const ws_slot_t *slot, uint16_t repeat,
+                        uint32_t start_frame, const uint16_t from[WS_SERVO_COUNT]);
+void ws_player_stop(ws_player_t *pl, const uint16_t pose[WS_SERVO_COUNT]);
+/* Pulses (µs, unclamped) of servo frame `frame`; frames must not go backwards while playing. */
+void ws_player_frame(ws_player_t *pl, const ws_store_t *s, uint32_t frame, uint16_t out[WS_SERVO_COUNT]);
+/* Round-to-nearest (half away from zero) of a + (b - a) * num / den, den > 0. */
+uint16_t ws_lerp(uint16_t a, uint16_t b, uint32_t num, uint32_t den);
+#endif

@@ -1,0 +1,51 @@
+/* Sequence store: an arena of packed keyframes holding the active sequence at one end and the
+ * upload being staged at the other, so an upload replaces the stored sequence only after it has
+ * arrived complete and validated. Portable (AVR and host). */
+#ifndef WS_STORE_H
+#define WS_STORE_H
+#include <stdint.h>
+#include "ws_config.h"
+#include "ws_protocol.h"
+
+/* Packed keyframe: dt_ms u16 (time since the previous keyframe; keyframe 0: since t=0), then the
+ * four pulses as 10-bit offsets from WS_PULSE_MIN (40 bits). */
+#define WS_KF_BYTES 7
+#define WS_ARENA_KEYFRAMES 176
+#define WS_EEPROM_SIZE 1024
+#define WS_EEPROM_HEADER 16
+#define WS_EEPROM_CAPACITY ((WS_EEPROM_SIZE - WS_EEPROM_HEADER) / WS_KF_BYTES)
+/* Keyframes one sequence may hold: what SAVE can put into the EEPROM. */
+#define WS_CAPACITY WS_EEPROM_CAPACITY
+
+#if WS_CAPACITY < WS_CONFIG_MAX_KEYFRAMES
+#error "firmware keyframe capacity is below sequence.max_keyframes in config/watschel.yaml"
+#endif
+#if WS_CAPACITY > WS_ARENA_KEYFRAMES
+#error "arena smaller than one sequence"
+#endif
+
+typedef struct {
+    uint16_t id, n, base;
+    uint8_t valid;
+} ws_slot_t;
+
+typedef struct {
+    uint8_t arena[WS_ARENA_KEYFRAMES * WS_KF_BYTES];
+    ws_slot_t active;
+    ws_slot_t staging;          /* valid = an upload is open */
+    uint16_t st_total, st_crc, st_run_crc;
+    uint32_t st_last_t;
+} ws_store_t;
+
+void ws_store_init(ws_store_t *s);
+void ws_kf_pack(uint8_t *dst, uint16_t dt_ms, const uint16_t pulse[WS_SERVO_COUNT]);
+void ws_kf_unpack(const uint8_t *src, uint16_t *dt_ms, uint16_t pulse[WS_SERVO_COUNT]);
+/* Keyframe k of a slot. */
+void ws_store_get(const ws_store_t *s, const ws_slot_t *slot, uint16_t k, uint16_t *dt_ms,
+                  uint16_t pulse[WS_SERVO_COUNT]);
+/* Apply one UPLOAD payload. `busy` is the arena region the player is reading (n = 0: none).
+ * Returns WS_ERR_*; *detail names the offending keyframe index (or the count / expected index),
+ * *extra the servo for WS_ERR_PULSE_LIMIT; *committed is set when the sequence became active. */
+uint8_t ws_store_upload(ws_store_t *s, const uint8_t *payload, uint8_t len, const ws_slot_t *busy,
+                        uint16_t *detail, uint8_t *extra, uint8_t *committed);
+#endif

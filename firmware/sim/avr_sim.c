@@ -1,0 +1,299 @@
+/* avr_sim: the firmware ELF on an emulated ATmega328P (libsimavr, 16 MHz, cycle-exact).
+ *
+ * UART0 <-> a pseudo-terminal (raw), so pyserial talks to the emulated chip as to a Nano on USB.
+ * Every level change of the servo pins D8-D11 (PB0-PB3) goes to a CSV file as `cycle,pin,level`
+ * (cycle: CPU cycles since power-on at 16 MHz; pin: Arduino digital pin number).
+ *
+ *   avr_sim [--csv FILE] [--pty-link PATH] [--eeprom FILE] [--speed X] [--seconds S] ELF
+ *
+ * Prints "PTY <path>" on stdout once the chip runs. SIGUSR1 resets the chip (RAM lost, EEPROM
+ * kept: the reset-during-upload fault); SIGTERM/SIGINT stop it, writing the EEPROM file back.
+ * --speed 1 paces emulated time to the wall clock (upload timing), 0 (default) runs flat out. */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <pty.h>
+#include <signal.h>
+#include <stdint.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <termios.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <avr_eeprom.h>
+#include <avr_ioport.h>
+#include <avr_uart.h>
+#include <sim_avr.h>
+#include <sim_elf.h>
+#include <sim_irq.h>
+
+#define FREQ 16000000UL
+#define POLL_CYCLES 800          /* 50 µs of emulated time between pty polls */
+#define FLUSH_CYCLES 160000      /* 10 ms */
+#define SERVO_PINS 4
+#define FIRST_ARDUINO_PIN 8      /* PB0 = D8 */
+
+static avr_t *avr;
+static int master_fd = -1;
+static FILE *csv;
+static volatile sig_atomic_t stop_flag, reset_flag;
+static int xon;
+static uint8_t inbuf[4096];
+static size_t in_head, in_len;
+static uint8_t outbuf[4096];
+static size_t out_len;
+static int last_level[SERVO_PINS];
+
+static void on_signal(int sig)
+{
+    if (sig == SIGUSR1)
+        reset_flag = 1;
+    else
+        stop_flag = 1;
+}
+
+static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)param;
+    if (out_len < sizeof outbuf)
+        outbuf[out_len++] = (uint8_t)value;
+}
+
+static void uart_xon(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq, (void)value, (void)param;
+    xon = 1;
+}
+
+static void uart_xoff(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq, (void)value, (void)param;
+    xon = 0;
+}
+
+static void pin_change(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    int i = (int)(intptr_t)param;
+    int level = value ? 1 : 0;
+    if (level == last_level[i])
+        return;
+    last_level[i] = level;
+    if (csv)
+        fprintf(csv, "%llu,%d,%d\n", (unsigned long long)avr->cycle, FIRST_ARDUINO_PIN + i, level);
+}
+
+static void pump_pty(avr_irq_t *uart_in)
+{
+    if (out_len) {
+        ssize_t w = write(master_fd, outbuf, out_len);
+        if (w > 0) {
+            memmove(outbuf, outbuf + w, out_len - (size_t)w);
+            out_len -= (size_t)w;
+        }
+    }
+    if (in_len == 0) {
+        ssize_t r = read(master_fd, inbuf, sizeof inbuf);
+        if (r > 0) {
+            in_head = 0;
+            in_len = (size_t)r;
+        }
+    }
+    while (in_len && xon) {   /* only while the UART takes bytes: never dropped by the harness */
+        avr_raise_irq(uart_in, inbuf[in_head++]);
+        in_len--;
+    }
+}
+
+/* simavr's messages go to stderr, warnings and errors only: stdout carries the PTY line. */
+static void logger(struct avr_t *a, const int level, const char *fmt, va_list ap)
+{
+    (void)a;
+    if (level <= LOG_WARNING)
+        vfprintf(stderr, fmt, ap);
+}
+
+/* simavr's own sleep callback calls usleep for the time the CPU sleeps: that would tie emulated
+ * time to the wall clock. The harness paces itself (--speed), so a sleeping CPU just skips ahead. */
+static void no_sleep(struct avr_t *a, avr_cycle_count_t how_long)
+{
+    (void)a, (void)how_long;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static void usage(void)
+{
+    fprintf(stderr, "usage: avr_sim [--csv FILE] [--pty-link PATH] [--eeprom FILE] [--speed X] "
+                    "[--seconds S] firmware.elf\n");
+    exit(2);
+}
+
+int main(int argc, char **argv)
+{
+    const char *csv_path = NULL, *link_path = NULL, *eeprom_path = NULL, *elf = NULL;
+    double speed = 0, seconds = 0;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--csv") && i + 1 < argc)
+            csv_path = argv[++i];
+        else if (!strcmp(argv[i], "--pty-link") && i + 1 < argc)
+            link_path = argv[++i];
+        else if (!strcmp(argv[i], "--eeprom") && i + 1 < argc)
+            eeprom_path = argv[++i];
+        else if (!strcmp(argv[i], "--speed") && i + 1 < argc)
+            speed = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--seconds") && i + 1 < argc)
+            seconds = atof(argv[++i]);
+        else if (argv[i][0] == '-' || elf)
+            usage();
+        else
+            elf = argv[i];
+    }
+    if (!elf || speed < 0 || seconds < 0)
+        usage();
+
+    avr_global_logger_set(logger);
+    elf_firmware_t fw;
+    memset(&fw, 0, sizeof fw);
+    if (elf_read_firmware(elf, &fw) != 0) {
+        fprintf(stderr, "avr_sim: cannot read ELF %s\n", elf);
+        return 1;
+    }
+    avr = avr_make_mcu_by_name("atmega328p");
+    if (!avr) {
+        fprintf(stderr, "avr_sim: simavr has no atmega328p\n");
+        return 1;
+    }
+    avr_init(avr);
+    avr->frequency = FREQ;
+    avr->log = 1;
+    avr_load_firmware(avr, &fw);
+    avr->frequency = FREQ;
+    avr->sleep = no_sleep;
+
+    if (eeprom_path) {
+        uint8_t ee[1024];
+        FILE *f = fopen(eeprom_path, "rb");
+        if (f) {
+            size_t n = fread(ee, 1, sizeof ee, f);
+            fclose(f);
+            if (n != sizeof ee) {
+                fprintf(stderr, "avr_sim: %s: expected 1024 bytes, got %zu\n", eeprom_path, n);
+                return 1;
+            }
+            avr_eeprom_desc_t d = {.ee = ee, .offset = 0, .size = sizeof ee};
+            avr_ioctl(avr, AVR_IOCTL_EEPROM_SET, &d);
+            avr_reset(avr);   /* boot again with that EEPROM */
+        }
+    }
+
+    uint32_t flags = 0;
+    avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+    flags &= ~(AVR_UART_FLAG_POLL_SLEEP | AVR_UART_FLAG_STDIO);
+    avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+    avr_irq_t *uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), uart_out, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), uart_xon, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), uart_xoff, NULL);
+
+    if (csv_path) {
+        csv = fopen(csv_path, "w");
+        if (!csv) {
+            fprintf(stderr, "avr_sim: cannot write %s: %s\n", csv_path, strerror(errno));
+            return 1;
+        }
+        setvbuf(csv, NULL, _IOFBF, 1 << 16);
+        fprintf(csv, "cycle,pin,level\n");
+    }
+    for (int i = 0; i < SERVO_PINS; i++)
+        avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), i), pin_change,
+                                (void *)(intptr_t)i);
+
+    int slave_fd;
+    char name[256];
+    if (openpty(&master_fd, &slave_fd, name, NULL, NULL) != 0) {
+        fprintf(stderr, "avr_sim: openpty: %s\n", strerror(errno));
+        return 1;
+    }
+    struct termios tio;
+    tcgetattr(slave_fd, &tio);
+    cfmakeraw(&tio);
+    tcsetattr(slave_fd, TCSANOW, &tio);   /* slave stays open here: a host close is no hangup */
+    fcntl(master_fd, F_SETFL, fcntl(master_fd, F_GETFL) | O_NONBLOCK);
+    if (link_path) {
+        unlink(link_path);
+        if (symlink(name, link_path) != 0) {
+            fprintf(stderr, "avr_sim: symlink %s: %s\n", link_path, strerror(errno));
+            return 1;
+        }
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGUSR1, &sa, NULL);
+    signal(SIGPIPE, SIG_IGN);
+    printf("PTY %s\n", name);
+    fflush(stdout);
+
+    double t0 = now_s();
+    uint64_t c0 = avr->cycle, next_poll = 0, next_flush = 0;
+    uint64_t end_cycle = seconds > 0 ? (uint64_t)(seconds * FREQ) : UINT64_MAX;
+    int state = cpu_Running;
+    while (!stop_flag && avr->cycle < end_cycle) {
+        state = avr_run(avr);
+        if (state == cpu_Done || state == cpu_Crashed)
+            break;
+        if (avr->cycle < next_poll)
+            continue;
+        next_poll = avr->cycle + POLL_CYCLES;
+        pump_pty(uart_in);
+        if (reset_flag) {
+            reset_flag = 0;
+            in_len = 0;
+            xon = 0;
+            avr_reset(avr);
+            fprintf(stderr, "avr_sim: reset at cycle %llu\n", (unsigned long long)avr->cycle);
+        }
+        if (csv && avr->cycle >= next_flush) {
+            next_flush = avr->cycle + FLUSH_CYCLES;
+            fflush(csv);
+        }
+        if (speed > 0) {
+            double ahead = (double)(avr->cycle - c0) / FREQ / speed - (now_s() - t0);
+            if (ahead > 0.0002) {   /* short naps: the pty is polled again within 0.2 ms */
+                struct timespec ts = {0, (long)(ahead > 0.0002 ? 200000 : ahead * 1e9)};
+                nanosleep(&ts, NULL);
+            }
+        }
+    }
+    if (csv)
+        fclose(csv);
+    if (eeprom_path) {
+        uint8_t ee[1024];
+        avr_eeprom_desc_t d = {.ee = ee, .offset = 0, .size = sizeof ee};
+        avr_ioctl(avr, AVR_IOCTL_EEPROM_GET, &d);
+        FILE *f = fopen(eeprom_path, "wb");
+        if (!f || fwrite(d.ee, 1, sizeof ee, f) != sizeof ee)
+            fprintf(stderr, "avr_sim: cannot write %s\n", eeprom_path);
+        if (f)
+            fclose(f);
+    }
+    if (link_path)
+        unlink(link_path);
+    if (state == cpu_Crashed) {
+        fprintf(stderr, "avr_sim: the firmware crashed at cycle %llu\n", (unsigned long long)avr->cycle);
+        return 3;
+    }
+    return 0;
+}

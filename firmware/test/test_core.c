@@ -1,0 +1,335 @@
+/* Host unit tests of the portable core: CRC, frame parser, store, player, request handling. */
+#include <stdio.h>
+#include <stdlib.h>
+#include "host_hal.h"
+#include "ws_app.h"
+#include "ws_crc.h"
+
+static int failures, checks;
+#define CHECK(c) do { checks++; if (!(c)) { failures++; printf("FAIL %s:%d: %s\n", __FILE__, __LINE__, #c); } } while (0)
+
+static ws_app_t app;
+static uint32_t now_ms;
+static uint8_t tag;
+
+static unsigned frame(uint8_t *out, uint8_t type, const uint8_t *pl, uint8_t len)
+{
+    out[0] = WS_SYNC0; out[1] = WS_SYNC1; out[2] = WS_PROTOCOL_VERSION; out[3] = type; out[4] = ++tag; out[5] = len;
+    if (len)
+        memcpy(out + 6, pl, len);
+    uint16_t crc = ws_crc16(WS_CRC_INIT, out + 2, 4 + len);
+    out[6 + len] = (uint8_t)crc; out[7 + len] = (uint8_t)(crc >> 8);
+    return 8u + len;
+}
+
+static void feed(const uint8_t *b, unsigned n)
+{
+    for (unsigned i = 0; i < n; i++)
+        ws_app_rx(&app, b[i], now_ms);
+}
+
+/* Send a request, return the reply type (0: none) and its payload. */
+static uint8_t request(uint8_t type, const uint8_t *pl, uint8_t len, uint8_t *reply, uint8_t *rlen)
+{
+    uint8_t f[300];
+    host_tx_len = 0;
+    feed(f, frame(f, type, pl, len));
+    if (host_tx_len < 8)
+        return 0;
+    CHECK(host_tx[0] == WS_SYNC0 && host_tx[1] == WS_SYNC1 && host_tx[4] == tag);
+    CHECK(ws_crc16(WS_CRC_INIT, host_tx + 2, 4 + host_tx[5]) == (host_tx[6 + host_tx[5]] | host_tx[7 + host_tx[5]] << 8));
+    if (reply)
+        memcpy(reply, host_tx + 6, host_tx[5]);
+    if (rlen)
+        *rlen = host_tx[5];
+    return host_tx[3];
+}
+
+static void wr16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
+static void wr32(uint8_t *p, uint32_t v) { wr16(p, (uint16_t)v); wr16(p + 2, (uint16_t)(v >> 16)); }
+static uint16_t rd16(const uint8_t *p) { return (uint16_t)(p[0] | p[1] << 8); }
+static uint32_t rd32(const uint8_t *p) { return rd16(p) | (uint32_t)rd16(p + 2) << 16; }
+
+typedef struct { uint32_t t; uint16_t p[4]; } kf_t;
+
+/* Upload n keyframes in chunks; returns the reply of the last chunk (ACK or the first NAK). */
+static uint8_t upload(uint16_t id, const kf_t *k, uint16_t n, uint8_t *reply)
+{
+    static uint8_t wire[200 * 12];
+    for (uint16_t i = 0; i < n; i++) {
+        wr32(wire + 12 * i, k[i].t);
+        for (int j = 0; j < 4; j++)
+            wr16(wire + 12 * i + 4 + 2 * j, k[i].p[j]);
+    }
+    uint16_t crc = ws_crc16(WS_CRC_INIT, wire, 12 * n);
+    uint8_t type = 0, len;
+    for (uint16_t first = 0; first < n; first += WS_MAX_CHUNK) {
+        uint8_t pl[WS_MAX_PAYLOAD], c = (uint8_t)(n - first < WS_MAX_CHUNK ? n - first : WS_MAX_CHUNK);
+        wr16(pl, id); wr16(pl + 2, n); wr16(pl + 4, first); pl[6] = c; wr16(pl + 7, crc);
+        memcpy(pl + 9, wire + 12 * first, 12 * c);
+        type = request(WS_MSG_UPLOAD, pl, (uint8_t)(9 + 12 * c), reply, &len);
+        if (type != WS_MSG_ACK)
+            return type;
+    }
+    return type;
+}
+
+static uint8_t play(uint16_t id, uint16_t repeat, uint8_t *reply)
+{
+    uint8_t pl[4];
+    wr16(pl, id); wr16(pl + 2, repeat);
+    return request(WS_MSG_PLAY, pl, 4, reply, NULL);
+}
+
+static void reset_app(void)
+{
+    memset(&app, 0, sizeof app);
+    ws_app_init(&app);
+}
+
+static kf_t seq[200];
+static void make_seq(uint16_t n, uint32_t t0, uint32_t dt)
+{
+    for (uint16_t i = 0; i < n; i++) {
+        seq[i].t = t0 + dt * i;
+        for (int j = 0; j < 4; j++)
+            seq[i].p[j] = (uint16_t)(ws_pulse_min[j] + ((i * 37u + j * 101u) % (ws_pulse_max[j] - ws_pulse_min[j] + 1u)));
+    }
+}
+
+/* Reference: the pulse at time t (ms) by exact rational interpolation, rounded half away from 0. */
+static uint16_t ref(const kf_t *k, uint16_t n, const uint16_t *start, uint32_t t, int j)
+{
+    double a, b, ta, tb;
+    if (t <= k[0].t) {
+        if (k[0].t == 0) return k[0].p[j];
+        a = start[j]; b = k[0].p[j]; ta = 0; tb = k[0].t;
+    } else if (t >= k[n - 1].t) {
+        return k[n - 1].p[j];
+    } else {
+        uint16_t i = 1;
+        while (t > k[i].t) i++;
+        a = k[i - 1].p[j]; b = k[i].p[j]; ta = k[i - 1].t; tb = k[i].t;
+    }
+    double v = a + (b - a) * (t - ta) / (tb - ta);
+    return (uint16_t)(v < 0 ? -((long)(-v + 0.5)) : (long)(v + 0.5));
+}
+
+static void test_crc(void)
+{
+    CHECK(ws_crc16(WS_CRC_INIT, (const uint8_t *)"123456789", 9) == 0x29B1);
+}
+
+static void test_pack(void)
+{
+    uint8_t b[WS_KF_BYTES];
+    for (uint16_t o = 0; o <= 1023; o += 7) {
+        uint16_t p[4], q[4], dt;
+        for (int j = 0; j < 4; j++)
+            p[j] = (uint16_t)(ws_pulse_min[j] + (o + 211u * j) % (ws_pulse_max[j] - ws_pulse_min[j] + 1u));
+        ws_kf_pack(b, (uint16_t)(o * 64), p);
+        ws_kf_unpack(b, &dt, q);
+        CHECK(dt == (uint16_t)(o * 64));
+        CHECK(!memcmp(p, q, sizeof p));
+    }
+}
+
+static void test_parser(void)
+{
+    ws_parser_t p;
+    uint8_t f[300], n;
+    ws_parser_init(&p);
+    n = (uint8_t)frame(f, WS_MSG_HELLO, NULL, 0);
+    uint8_t r = 0;
+    for (int i = 0; i < n; i++) r = ws_parser_feed(&p, f[i], 0);
+    CHECK(r == WS_PARSE_FRAME && p.type == WS_MSG_HELLO && p.len == 0);
+    /* each flipped bit of a frame is caught */
+    uint8_t pl[4] = {1, 2, 3, 4};
+    n = (uint8_t)frame(f, WS_MSG_PLAY, pl, 4);
+    for (int bit = 16; bit < n * 8; bit++) {   /* after the sync bytes */
+        ws_parser_init(&p);
+        f[bit / 8] ^= (uint8_t)(1 << (bit % 8));
+        int got = 0;
+        for (int i = 0; i < n; i++) got |= ws_parser_feed(&p, f[i], 0) == WS_PARSE_FRAME;
+        f[bit / 8] ^= (uint8_t)(1 << (bit % 8));
+        CHECK(!got);
+    }
+    /* garbage between frames is skipped and counted */
+    ws_parser_init(&p);
+    const uint8_t junk[5] = {0x00, 0xA5, 0x13, 0xFF, 0x5A};
+    for (int i = 0; i < 5; i++) ws_parser_feed(&p, junk[i], 0);
+    for (int i = 0; i < n; i++) r = ws_parser_feed(&p, f[i], 0);
+    CHECK(r == WS_PARSE_FRAME && p.garbage == 4 && p.frames == 1);
+    /* a truncated frame is dropped after the timeout; the next one is read */
+    ws_parser_init(&p);
+    for (int i = 0; i < n - 3; i++) ws_parser_feed(&p, f[i], 100);
+    for (int i = 0; i < n; i++) r = ws_parser_feed(&p, f[i], 100 + WS_RX_TIMEOUT_MS + 1);
+    CHECK(r == WS_PARSE_FRAME && p.timeouts == 1);
+    /* a length over the buffer is refused at once */
+    ws_parser_init(&p);
+    const uint8_t big[6] = {WS_SYNC0, WS_SYNC1, 1, 2, 0, WS_MAX_PAYLOAD + 1};
+    for (int i = 0; i < 6; i++) r = ws_parser_feed(&p, big[i], 0);
+    CHECK(r == WS_PARSE_TOO_LONG && p.too_long == 1);
+}
+
+static void test_requests(void)
+{
+    uint8_t rep[64], len;
+    reset_app();
+    CHECK(request(WS_MSG_HELLO, NULL, 0, rep, &len) == WS_MSG_INFO && len == WS_INFO_LEN);
+    CHECK(rep[3] == 4 && rd16(rep + 4) == WS_CAPACITY && rd16(rep + 4) >= WS_CONFIG_MAX_KEYFRAMES);
+    CHECK(rd16(rep + 14) == ws_pulse_min[0] && rd16(rep + 28) == ws_pulse_max[3]);
+    CHECK(request(0x33, NULL, 0, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_UNKNOWN_TYPE);
+    CHECK(request(WS_MSG_PLAY, rep, 3, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_LENGTH);
+    CHECK(play(1, 1, rep) == WS_MSG_NAK && rep[1] == WS_ERR_NO_SEQUENCE);
+    CHECK(request(WS_MSG_STATUS, NULL, 0, rep, &len) == WS_MSG_STATUS_REPLY && len == WS_STATUS_LEN);
+    CHECK(rep[0] == WS_STATE_HOLDING && rd16(rep + 22) == ws_home_pulse[0]);
+}
+
+static void run_frames(uint32_t from, uint32_t to, uint16_t out[][4])
+{
+    for (uint32_t f = from; f <= to; f++)
+        ws_app_frame(&app, f, out[f - from]);
+}
+
+static uint16_t outbuf[4000][4];
+
+static void test_playback(void)
+{
+    uint8_t rep[64];
+    reset_app();
+    make_seq(12, 130, 97);   /* keyframes off the 20 ms grid */
+    CHECK(upload(7, seq, 12, rep) == WS_MSG_ACK && rep[5] == 1);
+    ws_app_frame(&app, 1, outbuf[0]);
+    ws_app_frame(&app, 2, outbuf[0]);
+    uint16_t start[4];
+    memcpy(start, app.pulses, sizeof start);
+    CHECK(play(9, 1, rep) == WS_MSG_NAK && rep[1] == WS_ERR_UNKNOWN_SEQUENCE);
+    CHECK(play(7, 2, rep) == WS_MSG_ACK && rd32(rep + 1) == 3 && rd32(rep + 5) == seq[11].t);
+    uint32_t d = seq[11].t, nframes = (2 * d) / 20 + 10;
+    run_frames(3, 3 + nframes, outbuf);
+    int bad = 0;
+    for (uint32_t f = 0; f <= nframes; f++) {
+        uint32_t t = f * 20;
+        for (int j = 0; j < 4; j++) {
+            uint16_t want;
+            if (t >= 2 * d) want = seq[11].p[j];
+            else if (t >= d) want = ref(seq, 12, seq[11].p, t - d, j);
+            else want = ref(seq, 12, start, t, j);
+            bad += outbuf[f][j] != want;
+        }
+    }
+    CHECK(bad == 0);
+    CHECK(app.player.state == WS_STATE_HOLDING);
+    /* STOP holds the current pose mid-movement */
+    CHECK(play(7, 0, rep) == WS_MSG_ACK);
+    uint32_t s = rd32(rep + 1);
+    run_frames(s, s + 20, outbuf);
+    CHECK(request(WS_MSG_STOP, NULL, 0, rep, NULL) == WS_MSG_ACK);
+    run_frames(s + 21, s + 60, outbuf + 21);
+    CHECK(!memcmp(outbuf[20], outbuf[60], sizeof outbuf[0]) && !memcmp(outbuf[20], outbuf[40], sizeof outbuf[0]));
+    /* t0 = 0: keyframe 0 at once */
+    make_seq(3, 0, 100);
+    CHECK(upload(8, seq, 3, rep) == WS_MSG_ACK);
+    CHECK(play(8, 1, rep) == WS_MSG_ACK);
+    s = rd32(rep + 1);
+    run_frames(s, s + 20, outbuf);
+    CHECK(!memcmp(outbuf[0], seq[0].p, 8) && !memcmp(outbuf[20], seq[2].p, 8) && outbuf[5][1] == ref(seq, 3, NULL, 100, 1));
+}
+
+static void test_validation(void)
+{
+    uint8_t rep[64];
+    reset_app();
+    make_seq(20, 100, 50);
+    CHECK(upload(1, seq, 20, rep) == WS_MSG_ACK && rep[5] == 1);
+    kf_t bad[20];
+    memcpy(bad, seq, sizeof bad);
+    bad[13].p[2] = ws_pulse_max[2] + 1;
+    CHECK(upload(2, bad, 20, rep) == WS_MSG_NAK && rep[1] == WS_ERR_PULSE_LIMIT && rd16(rep + 2) == 13 && rep[4] == 2);
+    memcpy(bad, seq, sizeof bad);
+    bad[0].p[0] = ws_pulse_min[0] - 1;
+    CHECK(upload(2, bad, 20, rep) == WS_MSG_NAK && rep[1] == WS_ERR_PULSE_LIMIT && rd16(rep + 2) == 0);
+    memcpy(bad, seq, sizeof bad);
+    bad[9].t = bad[8].t;
+    CHECK(upload(2, bad, 20, rep) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_TIME && rd16(rep + 2) == 9);
+    memcpy(bad, seq, sizeof bad);
+    bad[5].t = bad[4].t + 70000;
+    CHECK(upload(2, bad, 20, rep) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_TIME);
+    make_seq(WS_CAPACITY + 1, 0, 10);
+    CHECK(upload(3, seq, WS_CAPACITY + 1, rep) == WS_MSG_NAK && rep[1] == WS_ERR_TOO_MANY);
+    /* none of that touched the stored sequence */
+    CHECK(app.store.active.valid && app.store.active.id == 1 && app.store.active.n == 20);
+    CHECK(play(1, 1, rep) == WS_MSG_ACK);
+    /* chunks out of order, a wrong whole-sequence CRC */
+    make_seq(20, 100, 50);
+    uint8_t pl[WS_MAX_PAYLOAD];
+    wr16(pl, 5); wr16(pl + 2, 20); wr16(pl + 4, 8); pl[6] = 8; wr16(pl + 7, 0);
+    memset(pl + 9, 0, 96);
+    CHECK(request(WS_MSG_UPLOAD, pl, 9 + 96, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_INDEX);
+    wr16(pl + 4, 0); pl[6] = 1;
+    wr32(pl + 9, 100);
+    for (int j = 0; j < 4; j++) wr16(pl + 13 + 2 * j, ws_pulse_min[j]);
+    wr16(pl + 2, 1);
+    CHECK(request(WS_MSG_UPLOAD, pl, 9 + 12, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_SEQ_CRC);
+    CHECK(app.store.active.id == 1 && app.store.active.valid);
+}
+
+static void test_double_buffer(void)
+{
+    uint8_t rep[64];
+    reset_app();
+    make_seq(100, 0, 20);
+    CHECK(upload(1, seq, 100, rep) == WS_MSG_ACK);
+    CHECK(play(1, 0, rep) == WS_MSG_ACK);
+    /* while 1 plays, 2 is staged beside it; committed, 1 keeps playing from its region */
+    make_seq(70, 0, 30);
+    CHECK(upload(2, seq, 70, rep) == WS_MSG_ACK && rep[5] == 1);
+    CHECK(app.store.active.id == 2 && app.player.slot.id == 1);
+    /* a third sequence cannot overwrite the one playing */
+    make_seq(128, 0, 30);
+    CHECK(upload(3, seq, 128, rep) == WS_MSG_NAK && rep[1] == WS_ERR_BUSY);
+    CHECK(app.store.active.id == 2 && app.store.active.valid);
+    CHECK(request(WS_MSG_STOP, NULL, 0, rep, NULL) == WS_MSG_ACK);
+    CHECK(upload(3, seq, 128, rep) == WS_MSG_ACK && rep[5] == 1);
+    CHECK(app.store.active.id == 3 && app.store.active.n == 128);
+    uint16_t dt, p[4];
+    ws_store_get(&app.store, &app.store.active, 127, &dt, p);
+    CHECK(!memcmp(p, seq[127].p, 8) && dt == 30);
+}
+
+static void test_eeprom(void)
+{
+    uint8_t rep[64];
+    memset(host_eeprom, 0xFF, sizeof host_eeprom);
+    reset_app();
+    CHECK(!(app.flags & WS_FLAG_EEPROM));
+    make_seq(WS_CONFIG_MAX_KEYFRAMES, 40, 25);
+    CHECK(upload(42, seq, WS_CONFIG_MAX_KEYFRAMES, rep) == WS_MSG_ACK);
+    uint8_t save[3] = {1, 3, 0};
+    CHECK(request(WS_MSG_SAVE, save, 3, rep, NULL) == WS_MSG_ACK);
+    reset_app();   /* power cycle: plays at boot, 3 times */
+    CHECK(app.store.active.valid && app.store.active.id == 42 && app.player.state == WS_STATE_PLAYING);
+    CHECK(app.player.repeat == 3 && app.player.start_frame == 1);
+    ws_app_frame(&app, 3, outbuf[0]);
+    CHECK(outbuf[0][2] == ref(seq, WS_CONFIG_MAX_KEYFRAMES, ws_home_pulse, 40, 2));
+    host_eeprom[100] ^= 1;   /* a corrupted EEPROM is not played */
+    reset_app();
+    CHECK(!app.store.active.valid && app.player.state == WS_STATE_HOLDING);
+    save[0] = 4;
+    CHECK(request(WS_MSG_SAVE, save, 3, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_ARGUMENT);
+}
+
+int main(void)
+{
+    test_crc();
+    test_pack();
+    test_parser();
+    test_requests();
+    test_playback();
+    test_validation();
+    test_double_buffer();
+    test_eeprom();
+    printf("%d checks, %d failures\n", checks, failures);
+    return failures != 0;
+}

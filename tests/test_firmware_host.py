@@ -1,0 +1,69 @@
+"""Firmware build checks: host unit tests of the portable core, the generated config header, the AVR
+build with its flash/RAM use, and a short libFuzzer run of the frame parser (ASan/UBSan)."""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+from conftest_firmware import FIRMWARE, ROOT, build_firmware
+
+
+def make(*args, timeout=300):
+    return subprocess.run(["make", "-C", str(FIRMWARE), *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_host_unit_tests():
+    r = make("test")
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = re.search(r"(\d+) checks, 0 failures", r.stdout)
+    assert m and int(m.group(1)) > 100, r.stdout
+
+
+def test_generated_header_is_current(tmp_path):
+    r = subprocess.run([sys.executable, str(FIRMWARE / "tools" / "gen_config.py"), "--check"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    # and the check does fail when the config changes
+    cfg = tmp_path / "config"
+    shutil.copytree(ROOT / "config", cfg)
+    text = (cfg / "servos.yaml").read_text().replace("pulse_min: 1050", "pulse_min: 1060", 1)
+    (cfg / "servos.yaml").write_text(text)
+    r = subprocess.run([sys.executable, str(FIRMWARE / "tools" / "gen_config.py"), "--check"],
+                       capture_output=True, text=True, env={**os.environ, "WATSCHEL_CONFIG_DIR": str(cfg)})
+    assert r.returncode == 1 and "out of date" in r.stderr
+    # a config the firmware cannot take is refused with its file and reason
+    (cfg / "servos.yaml").write_text(text.replace("pulse_max: 2000", "pulse_max: 2600", 1))
+    r = subprocess.run([sys.executable, str(FIRMWARE / "tools" / "gen_config.py"), "--check"],
+                       capture_output=True, text=True, env={**os.environ, "WATSCHEL_CONFIG_DIR": str(cfg)})
+    assert r.returncode != 0 and "servos.yaml" in r.stderr and "2600" in r.stderr
+
+
+def test_avr_build_fits(geometry):
+    out = build_firmware()
+    flash = re.search(r"flash: (\d+) of 32768", out)
+    ram = re.search(r"ram: (\d+) of 2048 bytes static .* (\d+) left for the stack", out)
+    assert flash and ram, out
+    assert int(flash.group(1)) < 32768 - 2048          # leaves room for a bootloader
+    assert int(ram.group(2)) >= 256                     # stack headroom (measured in STATUS too)
+    hex_file = FIRMWARE / "build" / "watschel.hex"
+    assert hex_file.is_file() and hex_file.read_text().startswith(":")
+    # the firmware build itself refuses a capacity below sequence.max_keyframes
+    hdr = (FIRMWARE / "gen" / "ws_config.h").read_text()
+    assert f"#define WS_CONFIG_MAX_KEYFRAMES {geometry.max_keyframes}" in hdr
+
+
+def test_fuzz_short_run():
+    """30 s of libFuzzer on the parser and request handling; longer: make -C firmware fuzz FUZZ_SECONDS=..."""
+    if shutil.which("clang") is None:
+        pytest.fail("clang is missing: apt-get install $(cat .ci/apt-packages.txt)")
+    seconds = int(os.environ.get("WATSCHEL_FUZZ_SECONDS", "30"))
+    r = make("fuzz", f"FUZZ_SECONDS={seconds}", timeout=seconds + 240)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-3000:]
+    runs = re.search(r"stat::number_of_executed_units:\s*(\d+)", out)
+    assert runs and int(runs.group(1)) > 10000, out[-2000:]
+    print(f"fuzz: {runs.group(1)} executions in {seconds} s")

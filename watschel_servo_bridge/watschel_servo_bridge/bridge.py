@@ -1,0 +1,330 @@
+"""Bridge: a KeyframeSequence to the Watschel firmware over a serial port (pyserial).
+
+    with Bridge("/dev/ttyUSB0") as b:          # opens, handshakes with HELLO -> INFO
+        seq_id = b.upload(seq)                 # windowed chunks, each ACKed, retried on loss
+        b.play(seq_id, repeat=4)
+
+Radians become integer µs through config/servos.yaml (watschel_ik.config.ServoCalibration);
+times become integer ms. Everything that can be checked before sending is checked here.
+"""
+from __future__ import annotations
+
+import itertools
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import serial
+
+from . import protocol as P
+
+
+class BridgeError(Exception):
+    """Base of every bridge failure."""
+
+
+class PortError(BridgeError):
+    """The serial port is missing, cannot be opened, or went away."""
+
+
+class NoAnswerError(BridgeError):
+    """The firmware did not answer within the timeout, after every retry."""
+
+
+class NakError(BridgeError):
+    """The firmware refused a request; .nak holds the code, .reason the text."""
+
+    def __init__(self, nak: P.Nak):
+        self.nak = nak
+        self.code = nak.code
+        super().__init__(nak.reason)
+
+
+class CapacityError(BridgeError):
+    """The sequence has more keyframes than the firmware can store (checked before sending)."""
+
+
+class SequenceRejected(BridgeError):
+    """The sequence cannot be sent as it is: a pulse past a hard limit, or times the firmware cannot hold."""
+
+
+@dataclass(frozen=True)
+class WireSequence:
+    """A sequence in the firmware's units: times (N,) in ms, pulses (N, 4) in µs."""
+
+    times_ms: np.ndarray
+    pulses: np.ndarray
+
+
+@dataclass(frozen=True)
+class PlayAck:
+    seq_id: int
+    start_frame: int     # the servo frame (since boot) at which t = 0
+    duration_ms: int
+
+
+def to_wire(seq, calibration=None, info: P.Info | None = None) -> WireSequence:
+    """KeyframeSequence -> WireSequence; SequenceRejected/CapacityError name the keyframe and joint."""
+    if calibration is None:
+        from watschel_ik.config import load_servos
+        calibration = load_servos()
+    times = np.asarray(seq.times, dtype=float)
+    n = len(times)
+    if n == 0:
+        raise SequenceRejected("sequence has no keyframes")
+    if info is not None and n > info.capacity:
+        raise CapacityError(f"sequence has {n} keyframes; the firmware stores at most {info.capacity}")
+    if not np.all(np.isfinite(times)) or times[0] < 0:
+        raise SequenceRejected("keyframe times must be finite and >= 0")
+    t_ms = np.rint(times * 1000.0).astype(np.int64)
+    steps = np.diff(np.concatenate([[0], t_ms]))
+    bad = np.flatnonzero((steps <= 0)[1:]) + 1 if n > 1 else []
+    if len(bad):
+        k = int(bad[0])
+        raise SequenceRejected(f"keyframe {k}: {times[k]} s is not 1 ms after keyframe {k - 1} "
+                               f"({times[k - 1]} s); the firmware keeps times in whole ms")
+    if np.any(steps > P.MAX_DT_MS):
+        k = int(np.argmax(steps > P.MAX_DT_MS))
+        raise SequenceRejected(f"keyframe {k}: {steps[k]} ms after the previous one; at most {P.MAX_DT_MS} ms")
+    try:
+        pulses = calibration.to_pulse(np.asarray(seq.positions, dtype=float))
+    except ValueError as e:
+        raise SequenceRejected(str(e)) from None
+    if info is not None:
+        lo, hi = np.array(info.pulse_min), np.array(info.pulse_max)
+        out = (pulses < lo) | (pulses > hi)
+        if out.any():
+            k, j = (int(v) for v in np.argwhere(out)[0])
+            raise SequenceRejected(f"keyframe {k}: pulse {pulses[k, j]} us of servo {j} is outside the "
+                                   f"firmware's limits [{lo[j]}, {hi[j]}] us")
+    return WireSequence(t_ms, pulses)
+
+
+class Bridge:
+    """One serial connection to the firmware. Not thread-safe: one caller at a time."""
+
+    def __init__(self, port: str, baud: int = 115200, timeout: float = 0.5, retries: int = 3,
+                 calibration=None, window: int = 4, check_limits: bool = True, boot_time: float = 2.5):
+        """boot_time: how long open() keeps saying HELLO; opening the port of a Nano/Uno resets it
+        (DTR) and its bootloader runs for up to about 2 s before the firmware answers."""
+        if timeout <= 0:
+            raise ValueError(f"timeout must be > 0 s, got {timeout}")
+        if retries < 0:
+            raise ValueError(f"retries must be >= 0, got {retries}")
+        if not 1 <= window <= 16:
+            raise ValueError(f"window must be 1..16 chunks, got {window}")
+        self.port, self.baud, self.timeout, self.retries, self.window = port, baud, timeout, retries, window
+        self.boot_time = boot_time
+        self.calibration = calibration
+        self.check_limits = check_limits
+        self.ser = None
+        self.info: P.Info | None = None
+        self.decoder = P.FrameDecoder()
+        self._tags = itertools.cycle(range(1, 256))
+        self._seq_ids = itertools.count(int(time.time()) & 0x7FFF)
+        self._pending: list = []
+        self.bytes_sent = 0
+        self.bytes_received = 0
+        self.resends = 0
+
+    # --- connection ---
+    def open(self) -> P.Info:
+        try:
+            self.ser = serial.Serial(self.port, self.baud, timeout=self.timeout, write_timeout=5 * self.timeout)
+        except (serial.SerialException, OSError) as e:
+            raise PortError(f"cannot open serial port {self.port}: {e}") from None
+        self.ser.reset_input_buffer()
+        self.decoder = P.FrameDecoder()
+        deadline = time.monotonic() + self.boot_time
+        try:
+            while True:
+                try:
+                    self.info = self.hello()
+                    break
+                except NoAnswerError:
+                    if time.monotonic() >= deadline:
+                        raise
+        except BridgeError:
+            self.close()
+            raise
+        self._check_info(self.info)
+        return self.info
+
+    def _check_info(self, info: P.Info) -> None:
+        if info.protocol != P.PROTOCOL_VERSION or info.servo_count != P.SERVO_COUNT:
+            self.close()
+            raise BridgeError(f"firmware speaks protocol {info.protocol} with {info.servo_count} servos; "
+                              f"this bridge speaks {P.PROTOCOL_VERSION} with {P.SERVO_COUNT}")
+        if self.check_limits:
+            cal = self._calibration()
+            if (tuple(int(v) for v in cal.pulse_min) != info.pulse_min
+                    or tuple(int(v) for v in cal.pulse_max) != info.pulse_max):
+                self.close()
+                raise BridgeError(f"firmware pulse limits {info.pulse_min}..{info.pulse_max} differ from "
+                                  f"{cal.source} {tuple(cal.pulse_min)}..{tuple(cal.pulse_max)}: rebuild and "
+                                  f"flash the firmware (make -C firmware)")
+
+    def close(self) -> None:
+        if self.ser is not None:
+            try:
+                self.ser.close()
+            except (serial.SerialException, OSError):
+                pass
+            self.ser = None
+
+    def __enter__(self) -> "Bridge":
+        self.open()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _calibration(self):
+        if self.calibration is None:
+            from watschel_ik.config import load_servos
+            self.calibration = load_servos()
+        return self.calibration
+
+    # --- frames ---
+    def _send(self, msg_type: int, payload: bytes = b"") -> int:
+        if self.ser is None:
+            raise PortError(f"serial port {self.port} is not open")
+        tag = next(self._tags)
+        data = P.encode_frame(msg_type, tag, payload)
+        try:
+            self.ser.write(data)
+        except (serial.SerialException, OSError) as e:
+            raise PortError(f"serial port {self.port} failed on write: {e}") from None
+        self.bytes_sent += len(data)
+        return tag
+
+    def _receive(self, tags, deadline: float) -> P.Frame | None:
+        """The next reply whose tag is in `tags` (others are stale and dropped), or None at the deadline."""
+        while True:
+            while self._pending:
+                f = self._pending.pop(0)
+                if f.tag in tags:
+                    return f
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return None
+            try:
+                self.ser.timeout = remaining
+                data = self.ser.read(1)
+                if data and self.ser.in_waiting:
+                    data += self.ser.read(self.ser.in_waiting)
+            except (serial.SerialException, OSError, TypeError) as e:
+                raise PortError(f"serial port {self.port} failed on read: {e}") from None
+            self.bytes_received += len(data)
+            self._pending.extend(self.decoder.feed(data))
+
+    def request(self, msg_type: int, payload: bytes = b"", timeout: float | None = None) -> P.Frame:
+        """Send, wait for the reply with the same tag; resend on silence. NAK -> NakError."""
+        self._pending = []
+        for attempt in range(self.retries + 1):
+            tag = self._send(msg_type, payload)
+            f = self._receive({tag}, time.monotonic() + (timeout or self.timeout))
+            if f is None:
+                if attempt < self.retries:
+                    self.resends += 1
+                continue
+            if f.type == P.Msg.NAK:
+                raise NakError(P.Nak.decode(f.payload))
+            return f
+        raise NoAnswerError(f"no answer to {P.Msg(msg_type).name} on {self.port} after "
+                            f"{self.retries + 1} tries of {timeout or self.timeout} s")
+
+    # --- requests ---
+    def hello(self) -> P.Info:
+        f = self.request(P.Msg.HELLO)
+        if f.type != P.Msg.INFO:
+            raise BridgeError(f"HELLO answered with message 0x{f.type:02x}, expected INFO")
+        return P.Info.decode(f.payload)
+
+    def status(self) -> P.Status:
+        f = self.request(P.Msg.STATUS)
+        if f.type != P.Msg.STATUS_REPLY:
+            raise BridgeError(f"STATUS answered with message 0x{f.type:02x}")
+        return P.Status.decode(f.payload)
+
+    def play(self, seq_id: int, repeat: int = 1) -> PlayAck:
+        f = self._ack(self.request(P.Msg.PLAY, P.encode_play(seq_id, repeat)), P.Msg.PLAY, 9)
+        start, duration = np.frombuffer(f[1:], dtype="<u4")
+        return PlayAck(seq_id, int(start), int(duration))
+
+    def stop(self) -> int:
+        """Hold the current pose; returns the last servo frame of the movement."""
+        f = self._ack(self.request(P.Msg.STOP), P.Msg.STOP, 5)
+        return int(np.frombuffer(f[1:], dtype="<u4")[0])
+
+    def save(self, autoplay: bool = True, repeat: int = 0) -> int:
+        """Store the sequence in EEPROM (plays at boot when autoplay); returns bytes written."""
+        f = self._ack(self.request(P.Msg.SAVE, P.encode_save(autoplay, repeat), timeout=max(5.0, self.timeout)),
+                      P.Msg.SAVE, 3)
+        return int(f[1] | f[2] << 8)
+
+    def erase(self) -> None:
+        """Invalidate the EEPROM copy (no playback at boot)."""
+        self._ack(self.request(P.Msg.SAVE, P.encode_save(erase=True), timeout=max(5.0, self.timeout)),
+                  P.Msg.SAVE, 3)
+
+    @staticmethod
+    def _ack(f: P.Frame, req: int, n: int) -> bytes:
+        if f.type != P.Msg.ACK or len(f.payload) != n or f.payload[0] != req:
+            raise BridgeError(f"{P.Msg(req).name} answered with message 0x{f.type:02x} {f.payload.hex()}")
+        return f.payload
+
+    def upload(self, seq, seq_id: int | None = None) -> int:
+        """Upload a KeyframeSequence (or WireSequence); returns its id once the firmware committed it.
+
+        Chunks go out `window` at a time; each is ACKed with the count the firmware holds. A lost or
+        corrupted chunk (NAK BAD_INDEX or silence) restarts from what the firmware has, up to
+        `retries` times. Refusals of the content (limits, times, capacity) raise NakError at once.
+        """
+        if self.info is None:
+            raise PortError("bridge is not open")
+        wire = seq if isinstance(seq, WireSequence) else to_wire(seq, self._calibration(), self.info)
+        n = len(wire.times_ms)
+        if n > self.info.capacity:
+            raise CapacityError(f"sequence has {n} keyframes; the firmware stores at most {self.info.capacity}")
+        if seq_id is None:
+            seq_id = next(self._seq_ids) & 0xFFFF
+        chunk = min(P.MAX_CHUNK, self.info.max_chunk)
+        payloads = P.upload_payloads(seq_id, wire.times_ms, wire.pulses, chunk)
+        self._pending = []
+        confirmed, nxt, failures = 0, 0, 0
+        inflight: deque = deque()
+
+        def restart(at_keyframe: int, why: str):
+            nonlocal nxt, failures, confirmed
+            failures += 1
+            confirmed = at_keyframe
+            if failures > self.retries:
+                raise NoAnswerError(f"upload of sequence {seq_id} to {self.port} failed {failures} times "
+                                    f"(last: {why}); the firmware holds {confirmed} of {n} keyframes")
+            self.resends += 1
+            inflight.clear()
+            nxt = at_keyframe // chunk
+
+        while True:
+            while len(inflight) < self.window and nxt < len(payloads):
+                inflight.append((self._send(P.Msg.UPLOAD, payloads[nxt]), nxt))
+                nxt += 1
+            f = self._receive({t for t, _ in inflight}, time.monotonic() + self.timeout)
+            if f is None:
+                restart(confirmed, "timeout")
+                continue
+            while inflight and inflight[0][0] != f.tag:
+                inflight.popleft()
+            inflight.popleft()
+            if f.type == P.Msg.NAK:
+                nak = P.Nak.decode(f.payload)
+                if nak.code == P.Err.BAD_INDEX:
+                    restart(nak.detail, nak.reason)
+                    continue
+                raise NakError(nak)
+            p = self._ack(f, P.Msg.UPLOAD, 6)
+            confirmed = max(confirmed, int(p[3] | p[4] << 8))
+            if p[5]:
+                return seq_id
