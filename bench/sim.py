@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Twin benchmark: real-time factor headless on one core, mujoco.rollout on 2 threads vs 1, and the
-numerical-stability measurements behind the twin's units and timestep (docs/sim.md). Ratios within one run.
+"""Twin benchmark: real-time factor headless on one core, mujoco.rollout on 2 threads vs 1, walk episode
+and `tune` throughput on 2 processes vs 1 (docs/walk.md), and the numerical-stability measurements
+behind the twin's units and timestep (docs/sim.md). Ratios within one run.
 
     .venv/bin/python bench/sim.py [--quick]
 """
@@ -153,13 +154,44 @@ def units(seq):
     return rows
 
 
+def walk_and_tune(quick=False):
+    """Walk episode real-time factor, and `watschel-sim tune` throughput on 2 worker processes vs 1."""
+    from watschel_sim.tune import TuneSettings, tune
+    from watschel_sim.walk import walk
+
+    r = min((walk("paper", "sim", duration=5.0, compare=False) for _ in range(3)),
+            key=lambda r: r.run.wall_time)
+    out = {"walk_5s_rtf": r.run.real_time_factor, "walk_5s_distance_m": r.metrics["distance_m"]}
+    import resource
+
+    st = dict(generations=1, population=4 if quick else 8, elite=1, episode_s=5.0, check_s=0.0)
+    wall, cores = {}, {}
+    for workers in (1, 2):
+        best = np.inf
+        for _ in range(2):  # best of 2: the machine is shared
+            cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t = time.perf_counter()
+            tune(TuneSettings(workers=workers, **st), progress=False)
+            dt = time.perf_counter() - t
+            cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            if dt < best:  # CPU seconds of the worker processes per wall second: cores in use
+                best, cores[workers] = dt, (cpu1.ru_utime + cpu1.ru_stime - cpu0.ru_utime - cpu0.ru_stime) / dt
+        wall[workers] = best
+    episodes = st["population"] * 7
+    out.update(tune_episodes_per_s_1_worker=episodes / wall[1], tune_episodes_per_s_2_workers=episodes / wall[2],
+               tune_ratio_2_over_1=wall[1] / wall[2], tune_cores_used_1_worker=cores[1],
+               tune_cores_used_2_workers=cores[2])
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the timestep sweep")
     args = ap.parse_args()
-    seq = load_gait(str(ROOT / "config" / "gaits" / "paper.yaml")).joint_sequence("sim")
+    # the real-robot timing: the profile docs/sim.md measured (the `sim` profile is now the tuned one)
+    seq = load_gait(str(ROOT / "config" / "gaits" / "paper.yaml")).joint_sequence("real")
     result = {"mujoco": mujoco.__version__, "real_time_factor_one_core": real_time_factor(seq),
-              "rollout_2_vs_1_threads": rollout_scaling()}
+              "rollout_2_vs_1_threads": rollout_scaling(), "walk_and_tune": walk_and_tune(args.quick)}
     if not args.quick:
         result["stability_si_units"] = stability(seq)
         result["units_si_vs_x100"] = units(seq)

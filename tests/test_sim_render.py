@@ -12,8 +12,8 @@ CLI = [sys.executable, "-m", "watschel_sim.cli", "render"]
 
 def test_render_writes_png_and_mp4(tmp_path):
     png, mp4 = tmp_path / "run.png", tmp_path / "run.mp4"
-    out = subprocess.run(CLI + ["--cycles", "0", "--stand", "0.2", "--settle", "0", "--fps", "10", "--width", "160",
-                                "--height", "128", "--out", str(mp4), "--png", str(png)],
+    out = subprocess.run(CLI + ["--profile", "real", "--cycles", "0", "--stand", "0.2", "--settle", "0", "--fps", "10",
+                                "--width", "160", "--height", "128", "--out", str(mp4), "--png", str(png)],
                          capture_output=True, text=True, cwd=ROOT, timeout=110)
     assert out.returncode == 0, out.stderr
     info = json.loads(out.stdout)

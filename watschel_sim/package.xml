@@ -12,11 +12,15 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>watschel_lip</exec_depend>
   <exec_depend>watschel_ik</exec_depend>
   <exec_depend>watschel_keyframes</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- PyPI: mujoco==4.0.1, numpy-stl, imageio, imageio-ffmpeg (requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>

@@ -17,11 +17,13 @@ setup(
                                                    + glob("../urdf/*.yaml"))),
         ("share/" + package_name + "/urdf/meshes", sorted(glob("../urdf/meshes/*.stl"))),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml", "mujoco==4.0.1", "numpy-stl", "imageio", "imageio-ffmpeg"],
+    install_requires=["setuptools", "numpy", "pyyaml", "mujoco==4.0.1", "numpy-stl", "imageio", "imageio-ffmpeg",
+                      "matplotlib", "tqdm"],
     zip_safe=False,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",
-    description="Watschel's MuJoCo digital twin: URDF generator, MJCF model, headless Twin, renderer, twin_node.",
+    description="Watschel's MuJoCo digital twin: URDF generator, MJCF model, headless Twin, renderer, twin_node, "
+                "walk episodes and reports, timing search, the paper's evaluation.",
     license="MIT",
     extras_require={"test": ["pytest", "yourdfpy"]},
     entry_points={

@@ -44,13 +44,29 @@ profiles:
       slide_back_right: 0.1
       stand_down: 0.3
   sim:
-    note: the twin's timing; starts equal to the real-robot timing until tuned in the twin (watschel-sim tune)
+    note: tuned in the twin by `watschel-sim tune` (cross-entropy search over 6 segment durations; docs/walk.md)
     durations:
       stand_up: 0.3
-      lean_right_first: 0.3
-      slide_back_first: 0.1
-      lean_left: 0.3
-      slide_back_left: 0.1
-      lean_right: 0.3
-      slide_back_right: 0.1
+      lean_right_first: 0.025
+      slide_back_first: 0.042
+      lean_left: 0.116
+      slide_back_left: 0.037
+      lean_right: 0.083
+      slide_back_right: 0.033
       stand_down: 0.3
+    tuning:
+      method: cross-entropy, seed 1, 25 generations x 24 candidates, elite 6, bounds [0.02, 0.5] s, rounded to 1 ms
+      foot: default
+      generation_0_seeds: the start profile below and profile 'real', then log-uniform samples
+      start_profile: {lean_right_first: 0.035, slide_back_first: 0.025, lean_left: 0.1, slide_back_left: 0.052, lean_right: 0.073, slide_back_right: 0.05}
+      episode_s: 5
+      perturbations: [nominal, friction x0.9, friction x1.1, mass x0.9, mass x1.1, servo_speed x0.9, servo_speed x1.1]
+      score: worst-case distance over the perturbations, a fall scores -1 m
+      workers: 2
+      score_m: 0.03389
+      nominal_distance_m: 0.04777
+      nominal_speed_m_s: 0.00955
+      check_s: 30
+      check_distance_m: 0.30227
+      candidates_evaluated: 600
+      fastest_nominal_distance_m: 0.05442  # best nominal candidate, worst case -0.05633 m

@@ -1,59 +1,158 @@
-"""The main job (`make demo`): the paper gait through the whole pipeline over ROS 2.
+"""The main job (`make demo`): the paper gait through the whole pipeline over ROS 2, walked by the twin.
 
-keyframe_publisher (its own process) loads the gait, solves the IK and publishes
-`keyframe_sequence`; this process receives it over DDS, validates it and prints the keyframe
-table. Later stages (LIP plan, twin) print their parts when their packages are installed.
+1. 3D-LIP plan (watschel_lip, config/lip_paper.yaml): the footstep table of the reference pattern.
+2. keyframe_publisher (its own process) loads the paper gait's 8 keyframes, solves the IK and
+   publishes `keyframe_sequence` (latched); this process receives it too and prints the table.
+3. twin_node (its own process, headless, `rate` x faster than real time) plays the sequence and
+   writes the walk report (gcom.csv, summary.json, Figs. 14-16 with the matched LIP reference, MP4)
+   into --out, then announces it on `walk_report`; this process prints where and the headline numbers.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
 import signal
 import subprocess
 import sys
 import time
 
-from .gait import load_gait
+from .gait import gait_path, load_gait
 from .sequence import KeyframeSequence
 from .table import keyframe_table
+
+
+def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+
+
+def receive_report(timeout: float, procs=()) -> dict | None:
+    """Wait for the twin's walk_report (std_msgs/String JSON, latched); None on timeout or a dead process."""
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import String
+
+    from .ros import sequence_qos
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    got = []
+    try:
+        node = Node("watschel_demo_report", context=ctx)
+        node.create_subscription(String, "walk_report", lambda m: got.append(m.data), sequence_qos())
+        from rclpy.executors import SingleThreadedExecutor
+
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        end = time.monotonic() + timeout
+        while not got and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.1)
+            if any(p.poll() is not None for p in procs):
+                break
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    return json.loads(got[0]) if got else None
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="watschel-demo", description=__doc__.splitlines()[0])
     ap.add_argument("--gait", default="paper")
-    ap.add_argument("--profile", default="real")
-    ap.add_argument("--cycles", type=int, default=1)
-    ap.add_argument("--timeout", type=float, default=30.0, help="s to wait for the sequence")
+    ap.add_argument("--profile", default="sim", help="timing profile (default: sim, the twin's tuned timing)")
+    ap.add_argument("--cycles", type=int, default=None,
+                    help="gait cycles (default: enough for the paper's 5 s episode)")
+    ap.add_argument("--foot", default="", help="foot design of config/feet.yaml ('' = default)")
+    ap.add_argument("--rate", type=float, default=5.0, help="twin sim seconds per wall second (default 5)")
+    ap.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
+    ap.add_argument("--no-video", action="store_true", help="skip the MP4")
+    ap.add_argument("--timeout", type=float, default=120.0, help="s to wait for the twin's report")
     a = ap.parse_args(argv)
+    if a.cycles is not None and a.cycles < 0:
+        print(f"error: --cycles must be >= 0, got {a.cycles}", file=sys.stderr)
+        return 2
+    if not (a.rate > 0 and math.isfinite(a.rate)):
+        print(f"error: --rate must be > 0, got {a.rate}", file=sys.stderr)
+        return 2
+    t_start = time.monotonic()
+    gait = load_gait(gait_path(a.gait))  # fail early, here, on a bad gait file
+    if a.profile not in gait.profiles:
+        print(f"error: {gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})", file=sys.stderr)
+        return 2
 
-    from .ros import receive_sequence
+    # 1. The reference: 3D-LIP with modified foot placement.
+    from watschel_lip.cli import footstep_table
 
-    gait = load_gait(a.gait)  # fail early, here, on a bad gait file
-    print(f"gait '{gait.name}' ({gait.source}), profile '{a.profile}', {a.cycles} cycle(s)")
-    t0 = time.monotonic()
+    print("== 1. 3D-LIP walking pattern with modified foot placement (reference)")
+    print(footstep_table(None))
+
+    # 2. Keyframes -> IK -> keyframe_sequence over ROS.
+    d = gait.profiles[a.profile]
+    cyc = sum(d[n] for n in gait.cycle)
+    cycles = a.cycles if a.cycles is not None else max(1, math.ceil((5.0 - sum(d[n] for n in gait.start)) / cyc))
+    print(f"\n== 2. gait '{gait.name}' ({gait.source}), profile '{a.profile}', {cycles} cycle(s) -> IK -> "
+          f"keyframe_sequence")
+    video = not a.no_video
+    env = dict(os.environ)
+    if video:
+        try:
+            from watschel_sim.render import select_gl
+
+            env["MUJOCO_GL"] = select_gl()  # the twin process renders offscreen with it
+            if env["MUJOCO_GL"] == "osmesa":
+                env["PYOPENGL_PLATFORM"] = "osmesa"
+        except RuntimeError as e:
+            print(f"no offscreen OpenGL, report without MP4: {e}")
+            video = False
+    out = os.path.abspath(a.out)
+    os.makedirs(out, exist_ok=True)
+    for f in ("summary.json",):  # never report a previous run's numbers
+        if os.path.exists(os.path.join(out, f)):
+            os.remove(os.path.join(out, f))
+    twin = subprocess.Popen([sys.executable, "-m", "watschel_sim.twin_node", "--ros-args",
+                             "-p", f"rate:={float(a.rate)}", *(["-p", f"foot:={a.foot}"] if a.foot else []),
+                             "-p", f"report_dir:={out}",
+                             "-p", f"report_gait:={gait.source}", "-p", f"report_profile:={a.profile}",
+                             "-p", f"video:={'true' if video else 'false'}"], env=env)
     pub = subprocess.Popen([sys.executable, "-m", "watschel_keyframes.publisher_node", "--ros-args",
-                            "-p", f"gait:={a.gait}", "-p", f"profile:={a.profile}", "-p", f"cycles:={a.cycles}"])
+                            "-p", f"gait:={gait.source}", "-p", f"profile:={a.profile}", "-p", f"cycles:={cycles}"],
+                           env=env)
     try:
-        msg = receive_sequence(timeout=a.timeout, node_name="watschel_demo")
+        from .ros import receive_sequence
+
+        msg = receive_sequence(timeout=30.0, node_name="watschel_demo")
+        if msg is None:
+            print("error: no keyframe_sequence received within 30 s", file=sys.stderr)
+            return 1
+        seq = KeyframeSequence.from_msg(msg).validate()
+        _, _, names = gait.task_sequence(a.profile, cycles)
+        seq = KeyframeSequence(seq.times, seq.positions, names=names)
+        print(f"received keyframe_sequence over DDS from keyframe_publisher after {time.monotonic() - t_start:.2f} s: "
+              f"{len(seq)} keyframes, {seq.duration:.3f} s")
+        print(keyframe_table(seq))
+
+        # 3. The twin walks it and writes the report.
+        print(f"\n== 3. twin_node (headless, {a.rate:g}x real time) walks it; report -> {out}")
+        report = receive_report(a.timeout, procs=(twin,))
     finally:
-        pub.send_signal(signal.SIGTERM)
-        pub.wait(10)
-    if msg is None:
-        print(f"error: no keyframe_sequence received within {a.timeout} s", file=sys.stderr)
+        _stop(pub)
+        _stop(twin)
+    if report is None:
+        print(f"error: no walk_report from twin_node within {a.timeout} s (exit code {twin.returncode})",
+              file=sys.stderr)
         return 1
-    seq = KeyframeSequence.from_msg(msg).validate()
-    _, _, names = gait.task_sequence(a.profile, a.cycles)
-    seq = KeyframeSequence(seq.times, seq.positions, names=names)
-    print(f"received keyframe_sequence over DDS from keyframe_publisher after {time.monotonic() - t0:.2f} s: "
-          f"{len(seq)} keyframes, {seq.duration:.3f} s")
-    print(keyframe_table(seq))
-    try:
-        from watschel_lip.cli import footstep_table
-    except ImportError:
-        pass
-    else:
-        print("\n3D-LIP walking pattern with modified foot placement (config/lip_paper.yaml):")
-        print(footstep_table(None))
-    return 0
+    from watschel_sim.walk import headline
+
+    print(headline(report))
+    print(f"report: {report['report_dir']} ({', '.join(sorted(report['files'].values()))})")
+    print(f"demo finished in {time.monotonic() - t_start:.1f} s")
+    return 0 if not report["fell"] else 1
 
 
 if __name__ == "__main__":

@@ -1,6 +1,9 @@
 """`watschel-sim`: command line of the twin. Subcommands register themselves in SUBCOMMANDS.
 
     watschel-sim render --gait paper --profile sim --out run.mp4 --png run.png
+    watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json]
+    watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run]
+    watschel-sim feet [--profile sim] [--duration 5] [--check 30]
 
 To add a subcommand (`walk`, `tune`, ...): write `def add_<name>(sub)` that creates its parser with
 `sub.add_parser(...)` and sets `func=` to a function(args) -> int, and append it to SUBCOMMANDS.
@@ -10,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 
@@ -76,7 +80,155 @@ def add_render(sub) -> None:
     p.set_defaults(func=cmd_render)
 
 
-SUBCOMMANDS = [add_render]
+def _positive(name):
+    def conv(v):
+        x = float(v)
+        if not (x > 0 and x == x and x != float("inf")):
+            raise argparse.ArgumentTypeError(f"{name} must be a number > 0, got {v!r}")
+        return x
+    return conv
+
+
+def cmd_walk(args) -> int:
+    if args.cycles is not None and args.cycles < 0:
+        raise ValueError(f"--cycles must be >= 0, got {args.cycles}")
+    if not args.no_video:
+        from .render import select_gl
+
+        select_gl()
+    from watschel_keyframes.gait import gait_path, load_gait
+
+    from .walk import EPISODE_S, headline, summary, walk, write_report
+
+    gait = load_gait(gait_path(args.gait))
+    duration = None if args.cycles is not None else (args.duration or EPISODE_S)
+    result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=args.settle)
+    files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video)
+    s = summary(result)
+    if args.json:
+        s["report_dir"] = str(args.out)
+        print(json.dumps(s, indent=2))
+    else:
+        print(headline(s))
+        print(f"report: {args.out} ({', '.join(sorted(os.path.basename(f) for f in files.values()))})")
+    return 0
+
+
+def add_walk(sub) -> None:
+    p = sub.add_parser("walk", help="walk one episode headless; write gcom.csv, summary.json, Figs. 14-16, MP4")
+    _gait_args(p)
+    p.add_argument("--feet", "--foot", dest="foot", default=None,
+                   help="foot design of config/feet.yaml (default: its `default`)")
+    p.add_argument("--duration", type=_positive("--duration"), default=None,
+                   help="episode length in s of repeated cycles (default 5, the paper's episode; "
+                        "ignored with --cycles, which plays start, N cycles and end)")
+    p.add_argument("--settle", type=float, default=0.5, help="s after the end keyframes (with --cycles)")
+    p.add_argument("--out", default="out/walk", help="report folder (default out/walk)")
+    p.add_argument("--json", action="store_true", help="print summary.json to stdout")
+    p.add_argument("--no-video", action="store_true", help="skip the MP4 (no OpenGL needed)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.set_defaults(func=cmd_walk)
+
+
+def cmd_tune(args) -> int:
+    from .tune import TuneSettings, profile_yaml, speed_of, tune, write_profile
+
+    st = TuneSettings(gait=args.gait, base_profile=args.profile, foot=args.foot, generations=args.generations,
+                      population=args.population, elite=args.elite, low=args.low, high=args.high, seed=args.seed,
+                      episode_s=args.episode, check_s=args.check, spread=args.spread, workers=args.workers)
+    result = tune(st, progress=not args.quiet)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"best: worst-case {result['score']['score_m'] * 100:.2f} cm, nominal "
+              f"{result['score']['nominal_m'] * 100:.2f} cm in {st.episode_s:g} s = {speed_of(result) * 100:.2f} cm/s "
+              f"({result['evaluated']} candidates, {result['workers']} workers)")
+        from watschel_keyframes.gait import load_gait
+
+        g = load_gait(result["gait_file"])
+        print(profile_yaml(args.write_profile, result, list(g.start) + list(g.cycle) + list(g.end)))
+    if not args.dry_run:
+        write_profile(result["gait_file"], args.write_profile, result)
+        print(f"wrote profiles.{args.write_profile} into {result['gait_file']}", file=sys.stderr)
+    return 0
+
+
+def add_tune(sub) -> None:
+    p = sub.add_parser("tune", help="search the segment durations in the twin (robust, parallel) and write the profile")
+    p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
+    p.add_argument("--profile", default="sim", help="profile the search starts from (default sim)")
+    p.add_argument("--write-profile", default="sim", help="profile the result is written to (default sim)")
+    _foot_arg(p)
+    p.add_argument("--generations", type=int, default=12)
+    p.add_argument("--population", type=int, default=16)
+    p.add_argument("--elite", type=int, default=4)
+    p.add_argument("--low", type=float, default=0.02, help="shortest segment, s")
+    p.add_argument("--high", type=float, default=0.5, help="longest segment, s")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episode", type=float, default=5.0, help="s per scored episode (the paper's 5 s)")
+    p.add_argument("--check", type=float, default=30.0, help="s the best must walk without falling (0: skip)")
+    p.add_argument("--spread", type=float, default=0.1, help="perturbation of friction, mass, servo speed (0.1 = +-10%%)")
+    p.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    p.add_argument("--dry-run", action="store_true", help="do not write the gait file")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_tune)
+
+
+def _feet_job(job):
+    from .walk import walk
+
+    design, gait, profile, duration, check = job
+    r = walk(gait, profile, foot=design, duration=duration, compare=False)
+    row = {"foot": design, "distance_m": r.metrics["distance_m"], "speed_m_s": r.metrics["speed_m_s"],
+           "fell": r.metrics["fell"], "max_tilt_rad": r.metrics["max_tilt_rad"],
+           "y_drift_m": r.metrics["y_drift_m"], "single_support_fraction": r.metrics["single_support_fraction"]}
+    if check > 0:
+        c = walk(gait, profile, foot=design, duration=check, compare=False)
+        row.update(check_s=check, check_distance_m=c.metrics["distance_m"], check_fell=c.metrics["fell"],
+                   check_fall_time_s=c.metrics["fall_time_s"])
+    return row
+
+
+def cmd_feet(args) -> int:
+    import multiprocessing as mp
+
+    from .description import load_feet
+
+    designs = args.designs or list(load_feet().designs)
+    jobs = [(d, args.gait, args.profile, args.duration, args.check) for d in designs]
+    with mp.get_context("fork").Pool(min(len(jobs), os.cpu_count() or 1)) as pool:
+        rows = pool.map(_feet_job, jobs)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"gait '{args.gait}' profile '{args.profile}': {args.duration:g} s episode"
+          + (f", then {args.check:g} s for falls" if args.check > 0 else ""))
+    print(f"| design | distance ({args.duration:g} s) | speed | fell | max tilt | y drift |"
+          + (f" distance ({args.check:g} s) | fell ({args.check:g} s) |" if args.check > 0 else ""))
+    print("| --- | --- | --- | --- | --- | --- |" + (" --- | --- |" if args.check > 0 else ""))
+    for r in rows:
+        line = (f"| `{r['foot']}` | {r['distance_m'] * 1000:.1f} mm | {r['speed_m_s'] * 100:.2f} cm/s | "
+                f"{'yes' if r['fell'] else 'no'} | {r['max_tilt_rad']:.3f} rad | {r['y_drift_m'] * 1000:.1f} mm |")
+        if args.check > 0:
+            line += (f" {r['check_distance_m'] * 1000:.1f} mm | "
+                     + (f"yes, at {r['check_fall_time_s']:.2f} s" if r["check_fell"] else "no") + " |")
+        print(line)
+    return 0
+
+
+def add_feet(sub) -> None:
+    p = sub.add_parser("feet", help="the foot-design study (paper Fig. 13): distance and falls per design")
+    p.add_argument("--gait", default="paper")
+    p.add_argument("--profile", default="sim")
+    p.add_argument("--designs", nargs="*", default=None, help="designs of config/feet.yaml (default: all)")
+    p.add_argument("--duration", type=_positive("--duration"), default=5.0)
+    p.add_argument("--check", type=float, default=30.0, help="s of a second episode counting falls (0: skip)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_feet)
+
+
+SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -91,7 +243,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, OSError) as e:  # ConfigError, SequenceError are ValueErrors
+    except (ValueError, OSError, RuntimeError) as e:  # ConfigError, SequenceError are ValueErrors
         print(f"watschel-sim {args.command}: error: {e}", file=sys.stderr)
         return 2
 

@@ -7,9 +7,15 @@ Publishes   joint_states (sensor_msgs/JointState: every hinge joint, mimic ones 
             the four servos), /clock (rosgraph_msgs/Clock, sim time), gcom (geometry_msgs/PointStamped,
             ground projection of the CoM, z = 0), base_pose (geometry_msgs/PoseStamped, hip centre),
             all stamped with sim time in frame `frame_id`.
+            walk_report (std_msgs/String, transient_local: the summary.json of the last walk, when
+            report_dir is set).
 Parameters  foot (design of config/feet.yaml, '' = default), rate (sim seconds per wall second,
             1.0 = real time), publish_rate (Hz), frame_id, viewer (open MuJoCo's passive viewer; only
-            if a display exists).
+            if a display exists); report_dir ('' = none): record each sequence from its start to
+            `settle` s after its end, then write the walk report there (watschel_sim.walk: gcom.csv,
+            summary.json, Figs. 14-16, MP4 when `video` and MUJOCO_GL allow); report_gait and
+            report_profile name the gait and timing profile the sequence was made from, so the report
+            knows its cycles and can lay out the matched LIP reference ('' = metrics only).
 """
 from __future__ import annotations
 
@@ -25,6 +31,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from watschel_keyframes.ros import TOPIC, sequence_qos
 from watschel_keyframes.sequence import KeyframeSequence
@@ -47,6 +54,11 @@ class TwinNode(Node):
         self.declare_parameter("publish_rate", 100.0)
         self.declare_parameter("frame_id", "world")
         self.declare_parameter("viewer", False)
+        self.declare_parameter("report_dir", "")
+        self.declare_parameter("report_gait", "")
+        self.declare_parameter("report_profile", "sim")
+        self.declare_parameter("settle", 0.5)
+        self.declare_parameter("video", True)
         rate = float(self.get_parameter("rate").value)
         hz = float(self.get_parameter("publish_rate").value)
         if not (rate > 0 and np.isfinite(rate)):
@@ -54,6 +66,21 @@ class TwinNode(Node):
         if not (0 < hz <= 1000):
             raise ValueError(f"parameter 'publish_rate' must be in (0, 1000] Hz, got {hz}")
         self.rate = rate
+        self.report_dir = str(self.get_parameter("report_dir").value)
+        self.settle = float(self.get_parameter("settle").value)
+        if not (self.settle >= 0 and np.isfinite(self.settle)):
+            raise ValueError(f"parameter 'settle' must be >= 0 s, got {self.settle}")
+        self.report_gait = None
+        self.report_profile = str(self.get_parameter("report_profile").value)
+        gait = str(self.get_parameter("report_gait").value)
+        if gait:
+            from watschel_keyframes.gait import gait_path, load_gait
+
+            self.report_gait = load_gait(gait_path(gait))  # ValueError (GaitError) names the file
+            if self.report_profile not in self.report_gait.profiles:
+                raise ValueError(f"parameter 'report_profile': {self.report_gait.source} has no profile "
+                                 f"'{self.report_profile}'")
+        self._rec = None
         self.frame_id = str(self.get_parameter("frame_id").value)
         self.twin = Twin(self.get_parameter("foot").value or None)
         self.viewer = None
@@ -68,6 +95,7 @@ class TwinNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.pub_gcom = self.create_publisher(PointStamped, "gcom", 10)
         self.pub_base = self.create_publisher(PoseStamped, "base_pose", 10)
+        self.pub_report = self.create_publisher(String, "walk_report", sequence_qos())
         self.sub = self.create_subscription(JointTrajectory, TOPIC, self.on_sequence, sequence_qos())
         self._last_wall = time.monotonic()
         self.timer = self.create_timer(1.0 / hz, self.tick)
@@ -83,6 +111,8 @@ class TwinNode(Node):
             return
         self.get_logger().info(f"playing {len(seq)} keyframes ({seq.duration:.3f} s) from sim time "
                                f"t0 = {self.twin.time:.6f} s")
+        if self.report_dir:
+            self._rec = {"seq": seq, "t0": self.twin.time, "runs": [], "com_z": float(self.twin.sensor("com")[2])}
 
     def tick(self) -> None:
         now = time.monotonic()
@@ -90,12 +120,74 @@ class TwinNode(Node):
         self._last_wall = now
         steps = int(dt / self.twin.model.opt.timestep)
         if steps > 0:
+            rec = self._rec
+            if rec is not None:  # stop exactly at the end of the recording
+                left = int(round((rec["t0"] + rec["seq"].duration + self.settle - self.twin.time)
+                                 / self.twin.model.opt.timestep))
+                steps = max(1, min(steps, left))
             run = self.twin.advance(steps * self.twin.model.opt.timestep)
             if run.blew_up or run.fell:
                 self.get_logger().warning(run.message + ("; reset to standing" if run.blew_up else ""))
+            if rec is not None:
+                rec["runs"].append(run)
+                if run.blew_up or self.twin.time >= rec["t0"] + rec["seq"].duration + self.settle - 1e-9:
+                    self._rec = None
+                    self.write_report(rec)
         self.publish()
         if self.viewer is not None and self.viewer.is_running():
             self.viewer.sync()
+
+    def write_report(self, rec) -> None:
+        """The walk report of one recorded sequence (watschel_sim.walk), announced on walk_report."""
+        import json
+
+        from .twin import Run
+        from .walk import WalkResult, cycle_start_times, summary, walk_metrics, write_report
+
+        run = Run.concat(rec["runs"])
+        seq, gait, profile = rec["seq"], self.report_gait, self.report_profile
+        names, cycle_starts = [f"k{i}" for i in range(len(seq))], np.array([])
+        if gait is not None:
+            n = (len(seq) - len(gait.start) - len(gait.end)) / max(1, len(gait.cycle))
+            expected = gait.order(int(n)) if n == int(n) and n >= 0 else None
+            times = (np.cumsum([gait.profiles[profile][k] for k in expected]) if expected else None)
+            if expected is not None and np.allclose(times, seq.times, atol=1e-6):
+                names, cycle_starts = expected, cycle_start_times(gait, profile, expected)
+            else:
+                self.get_logger().warning(f"the sequence is not gait '{gait.name}' profile '{profile}': "
+                                          "report without cycles or LIP reference")
+                gait = None
+        if gait is None:
+            from watschel_keyframes.gait import Gait
+
+            gait = Gait(name="received", keyframes={}, start=(), cycle=(), end=(), cycles=0, profiles={"received": {}})
+            profile = "received"
+        from .walk import standing_height
+
+        z0 = standing_height(run, float(seq.times[0])) if len(seq) > 1 else rec["com_z"]
+        result = WalkResult(run=run, gait=gait, profile=profile, foot=self.twin.foot, names=names,
+                            key_times=seq.times, cycle_starts=cycle_starts, standing_com_z=z0)
+        try:
+            result.metrics = walk_metrics(result)
+            if len(cycle_starts) >= 2:
+                from .evaluate import compare_with_lip
+
+                compare_with_lip(result)
+            video = bool(self.get_parameter("video").value)
+            try:
+                files = write_report(result, self.report_dir, video=video)
+            except RuntimeError as e:  # no offscreen GL in this process
+                self.get_logger().warning(f"report without MP4: {e}")
+                files = write_report(result, self.report_dir, video=False)
+        except (ValueError, OSError) as e:
+            self.get_logger().error(f"could not write the walk report to '{self.report_dir}': {e}")
+            return
+        s = summary(result)
+        s["report_dir"] = os.path.abspath(self.report_dir)
+        s["files"] = {k: os.path.basename(v) for k, v in files.items()}
+        self.pub_report.publish(String(data=json.dumps(s)))
+        self.get_logger().info(f"walk report written to {self.report_dir}: {s['distance_m'] * 100:.2f} cm in "
+                               f"{s['duration_s']:.2f} s, fell: {s['fell']}")
 
     def publish(self) -> None:
         t = self.twin.time

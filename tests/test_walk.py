@@ -1,0 +1,198 @@
+"""The twin walks (issue 5): the paper gait with the tuned `sim` profile, metrics, LIP comparison, report, CLI."""
+import dataclasses
+import json
+import shutil
+import subprocess
+import sys
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from watschel_keyframes.gait import load_gait
+from watschel_sim.walk import (EPISODE_S, PAPER_DISTANCE_M, Perturbation, chunked_sequences, cycle_duration,
+                               play_gait, walk)
+
+CLI = [sys.executable, "-m", "watschel_sim.cli"]
+
+
+@pytest.fixture(scope="module")
+def episode():
+    return walk("paper", "sim", duration=EPISODE_S)
+
+
+def test_default_gait_walks_the_papers_distance_in_5_s(episode):
+    m = episode.metrics
+    assert m["foot"] == "tpu_mat" and m["profile"] == "sim"
+    assert not m["fell"] and not m["blew_up"]
+    assert m["duration_s"] == pytest.approx(EPISODE_S, abs=1e-9)
+    assert m["distance_m"] >= PAPER_DISTANCE_M, m["distance_m"]
+    assert m["speed_m_s"] == pytest.approx(m["distance_m"] / m["duration_s"])
+    # every full cycle advances: it walks, it does not slide once and stop
+    steps = np.array(m["step_lengths_m"])
+    assert len(steps) >= 10 and np.all(steps > 0), steps
+    assert abs(m["y_drift_m"]) < 0.03
+
+
+def test_walk_is_deterministic(episode):
+    again = walk("paper", "sim", duration=EPISODE_S, compare=False)
+    np.testing.assert_array_equal(again.run.gcom, episode.run.gcom)
+    np.testing.assert_array_equal(again.run.base_quat, episode.run.base_quat)
+
+
+def test_does_not_fall_in_30_s():
+    r = walk("paper", "sim", duration=30.0, compare=False)
+    assert not r.metrics["fell"], r.metrics["message"]
+    assert r.metrics["duration_s"] == pytest.approx(30.0)
+    assert r.metrics["distance_m"] > 6 * PAPER_DISTANCE_M  # keeps walking, at least 6 x the paper's 5 s
+
+
+def test_the_real_robot_timing_walks_less_in_the_twin():
+    """The paper's sim-to-real finding, in the twin: the robot's timing is not the twin's best."""
+    real = walk("paper", "real", duration=EPISODE_S, compare=False)
+    assert not real.metrics["fell"]
+    assert real.metrics["distance_m"] < PAPER_DISTANCE_M
+
+
+def test_chunked_playback_equals_one_sequence(geometry):
+    """Sequences over max_keyframes play as chunks that start at the previous chunk's last keyframe."""
+    from watschel_sim.twin import Twin
+
+    gait = load_gait("paper")
+    one = play_gait(Twin(), gait, "sim", cycles=3, settle=0.2)[0]
+    small = dataclasses.replace(geometry, max_keyframes=5)
+    twin = Twin(geometry=small)
+    names = gait.order(3)
+    assert len(chunked_sequences(gait, "sim", names, gait.joint_poses(geometry), 5)) == 4
+    chunked = play_gait(twin, gait, "sim", cycles=3, settle=0.2)[0]
+    np.testing.assert_allclose(chunked.target, one.target, atol=1e-12)
+    np.testing.assert_allclose(chunked.gcom, one.gcom, atol=1e-9)
+    np.testing.assert_allclose(chunked.time, one.time, atol=1e-9)
+
+
+def test_lip_reference_is_matched_to_the_gait(episode, geometry):
+    ref, c = episode.reference, episode.comparison
+    cyc = cycle_duration(episode.gait, "sim")
+    assert ref.t_sup == pytest.approx(cyc / 2) and ref.s_y == pytest.approx(geometry.l3)
+    assert ref.z_c == pytest.approx(episode.standing_com_z)
+    assert 0.0 <= c["y_lag_s"] < cyc
+    # a real LIP plan: p*^(n) alternate sides l3 apart (the walk stays on the primitive)
+    fs = ref.plan.modified
+    assert np.all(np.sign(fs[:-2, 1]) == -np.sign(fs[1:-1, 1]))
+    # the paper's words, in numbers: the same sway period, a similar amplitude, z nearly constant
+    assert c["y_period_lip_s"] == pytest.approx(cyc, rel=0.05)
+    assert c["y_period_twin_s"] == pytest.approx(c["y_period_lip_s"], rel=0.1)
+    assert 0.5 < c["y_amplitude_ratio"] < 2.0
+    assert c["z_variation_twin_m"] < 0.01 and c["x_deviation_rms_m"] < 0.01
+    lip = ref.at(episode.run.time)
+    inside = np.isfinite(lip[:, 0])
+    assert inside.mean() > 0.8 and np.all(lip[inside, 2] == ref.z_c)
+
+
+def test_perturbations_change_the_model_and_are_validated():
+    from watschel_sim.walk import perturbed_twin
+
+    base = perturbed_twin()
+    heavy = perturbed_twin(perturbation=Perturbation(mass=1.1, friction=0.9, servo_speed=0.9))
+    assert heavy.model.body_mass.sum() == pytest.approx(1.1 * base.model.body_mass.sum())
+    assert heavy.max_step == pytest.approx(0.9 * base.max_step)
+    feet = base.model.geom_priority > 0
+    np.testing.assert_allclose(heavy.model.geom_friction[feet, 0], 0.9 * base.model.geom_friction[feet, 0])
+    for bad in ({"mass": 0}, {"friction": -1.0}, {"servo_speed": float("nan")}, {"mass": True}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            Perturbation(**bad)
+
+
+def test_walk_rejects_bad_input():
+    with pytest.raises(ValueError, match="no timing profile 'fast'"):
+        walk("paper", "fast", duration=1.0)
+    with pytest.raises(ValueError, match="duration must be > 0"):
+        walk("paper", "sim", duration=-1.0)
+    with pytest.raises(ValueError, match="cycles must be an integer >= 0"):
+        walk("paper", "sim", cycles=-2)
+
+
+def test_walk_cli_json_and_report(tmp_path):
+    out = tmp_path / "rep"
+    p = subprocess.run(CLI + ["walk", "--cycles", "4", "--out", str(out), "--json"], capture_output=True,
+                       text=True, cwd=ROOT, timeout=110)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    for key in ("distance_m", "duration_s", "speed_m_s", "fell", "foot", "real_time_factor", "step_lengths_m",
+                "lip_comparison"):
+        assert key in s, key
+    assert s["speed_m_s"] == pytest.approx(s["distance_m"] / s["duration_s"])
+    assert len(s["step_lengths_m"]) == 4 and s["foot"] == "tpu_mat" and not s["fell"]
+    assert s["real_time_factor"] > 1
+    c = s["lip_comparison"]
+    for key in ("y_amplitude_twin_m", "y_amplitude_lip_m", "y_period_twin_s", "y_period_lip_s", "x_deviation_rms_m",
+                "z_variation_twin_m"):
+        assert np.isfinite(c[key]) and c[key] >= 0, key
+    assert json.loads((out / "summary.json").read_text())["distance_m"] == s["distance_m"]
+    rows = (out / "gcom.csv").read_text().splitlines()
+    assert rows[0].startswith("t_s,gcom_x_m,gcom_y_m,com_z_m") and len(rows) == round(s["duration_s"] * 1000) + 1
+    last = rows[-1].split(",")
+    assert float(last[0]) == pytest.approx(s["duration_s"])
+    for name in ("fig14_gcom_xy.png", "fig15_gcom_y.png", "fig16_com_z.png"):
+        img = imageio.imread(out / name)
+        assert img.shape[0] > 300 and img.shape[1] > 600 and img.std() > 10, name  # a drawn plot, not blank
+    assert (out / "walk.mp4").stat().st_size > 10_000
+
+
+def test_walk_cli_rejects_bad_arguments(tmp_path):
+    for args, message in ((["--cycles", "-1"], "--cycles must be >= 0"),
+                          (["--feet", "steel"], "unknown foot design 'steel'"),
+                          (["--profile", "fast"], "no timing profile 'fast'"),
+                          (["--gait", str(tmp_path / "nope.yaml")], "nope.yaml")):
+        p = subprocess.run(CLI + ["walk", "--no-video", "--out", str(tmp_path / "x")] + args, capture_output=True,
+                           text=True, cwd=ROOT, timeout=60)
+        assert p.returncode == 2 and message in p.stderr, (args, p.stderr)
+    p = subprocess.run(CLI + ["walk", "--duration", "0"], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert p.returncode == 2 and "--duration must be a number > 0" in p.stderr
+
+
+def test_committed_sim_profile_records_its_tuning(episode):
+    gait = load_gait("paper")
+    sim = gait.raw["profiles"]["sim"]
+    t = sim["tuning"]
+    for key in ("method", "perturbations", "score_m", "nominal_distance_m", "episode_s", "check_s"):
+        assert key in t, key
+    assert t["nominal_distance_m"] >= PAPER_DISTANCE_M and t["score_m"] > 0
+    # the record is what the twin does with it (2 mm: other CPUs may round differently)
+    assert episode.metrics["distance_m"] == pytest.approx(t["nominal_distance_m"], abs=0.002)
+    assert gait.keyframes.keys() == load_gait("paper").keyframes.keys()
+    assert sim["durations"] != gait.raw["profiles"]["real"]["durations"]  # the twin's timing differs (II-F)
+
+
+def test_tune_writes_a_profile_with_its_settings(tmp_path):
+    from watschel_sim.tune import TuneSettings, tune, write_profile
+
+    path = tmp_path / "g.yaml"
+    shutil.copy(ROOT / "config" / "gaits" / "paper.yaml", path)
+    before = path.read_text()
+    st = TuneSettings(gait=str(path), generations=1, population=2, elite=1, episode_s=1.0, check_s=1.0, workers=2)
+    res = tune(st, progress=False)
+    again = tune(dataclasses.replace(st, workers=1), progress=False)
+    # deterministic, whatever the number of worker processes
+    assert res["durations"] == again["durations"] and res["score"] == again["score"]
+    write_profile(path, "quick", res)
+    g = load_gait(path)
+    assert g.profiles["quick"] == pytest.approx(res["durations"])
+    assert g.raw["profiles"]["quick"]["tuning"]["score_m"] == pytest.approx(res["score"]["score_m"], abs=1e-5)
+    assert path.read_text().startswith(before.rstrip("\n"))  # appended; nothing else changed
+    write_profile(path, "quick", res)  # replacing it is idempotent
+    assert load_gait(path).profiles == g.profiles
+    with pytest.raises(ValueError, match="elite"):
+        TuneSettings(population=2, elite=3).validate()
+    with pytest.raises(ValueError, match="low < high"):
+        TuneSettings(low=0.5, high=0.1).validate()
+
+
+def test_feet_study_cli():
+    p = subprocess.run(CLI + ["feet", "--designs", "pla_table", "tpu_mat", "--duration", "1", "--check", "0", "--json"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=110)
+    assert p.returncode == 0, p.stderr
+    rows = json.loads(p.stdout)
+    assert [r["foot"] for r in rows] == ["pla_table", "tpu_mat"]
+    assert all(np.isfinite(r["distance_m"]) and r["fell"] in (True, False) for r in rows)

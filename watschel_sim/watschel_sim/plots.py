@@ -1,0 +1,107 @@
+"""The paper's evaluation figures from a WalkResult (matplotlib, headless Agg backend).
+
+Fig. 14: the twin's gCoM in the x-y plane (blue) over the LIP's gCoM (red) and its modified
+footsteps p*; Fig. 15: y(t) of both; Fig. 16: the CoM height z(t) of the twin and the LIP's z_c.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+TWIN_COLOR, LIP_COLOR = "tab:blue", "tab:red"
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _title(result, what):
+    m = result.metrics
+    return (f"{what}\n{result.gait.name}/{result.profile}, foot {result.foot}: "
+            f"{m['distance_m'] * 100:.2f} cm in {m['duration_s']:.1f} s")
+
+
+def fig14(result, path):
+    plt = _plt()
+    run, ref = result.run, result.reference
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
+    if ref is not None:
+        lipxyz = ref.at(run.time)
+        ax.plot(lipxyz[:, 0] * 100, lipxyz[:, 1] * 100, color=LIP_COLOR, lw=1.6, label="3D-LIP gCoM (reference)")
+        fs = ref.footsteps()
+        t_ph = ref.t_offset + np.arange(len(fs)) * ref.t_sup
+        keep = t_ph <= min(run.duration, ref.t_end)
+        ax.scatter(fs[keep, 0] * 100, fs[keep, 1] * 100, marker="s", s=36, facecolor="none",
+                   edgecolor=LIP_COLOR, label="LIP footsteps p*")
+    ax.plot(run.gcom[:, 0] * 100, run.gcom[:, 1] * 100, color=TWIN_COLOR, lw=0.9, label="twin gCoM")
+    ax.plot(run.gcom[0, 0] * 100, run.gcom[0, 1] * 100, "o", color=TWIN_COLOR, ms=4)
+    ax.set_xlabel("x (cm, forward)")
+    ax.set_ylabel("y (cm, left)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=3)
+    ax.set_title(_title(result, "Fig. 14: ground projection of the CoM, twin vs 3D-LIP"), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
+
+
+def fig15(result, path):
+    plt = _plt()
+    run, ref = result.run, result.reference
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=110)
+    if ref is not None:
+        ax.plot(run.time, ref.at(run.time)[:, 1] * 100, color=LIP_COLOR, lw=1.4, label="3D-LIP")
+        ax.axvspan(*ref.window, color="0.9", zorder=0, label="compared window")
+    ax.plot(run.time, run.gcom[:, 1] * 100, color=TWIN_COLOR, lw=0.9, label="twin")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("gCoM y (cm, left)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=8, ncol=3)
+    c = result.comparison
+    extra = (f"; amplitude {c['y_amplitude_twin_m'] * 1000:.1f} vs {c['y_amplitude_lip_m'] * 1000:.1f} mm, "
+             f"period {c['y_period_twin_s']:.3f} vs {c['y_period_lip_s']:.3f} s") if c else ""
+    ax.set_title(_title(result, "Fig. 15: gCoM along y" + extra), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
+
+
+def fig16(result, path):
+    plt = _plt()
+    run, ref = result.run, result.reference
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=110)
+    if ref is not None:
+        ax.axhline(ref.z_c * 100, color=LIP_COLOR, lw=1.4, label=f"3D-LIP z_c = {ref.z_c * 100:.2f} cm")
+    ax.plot(run.time, run.com_z * 100, color=TWIN_COLOR, lw=0.9, label="twin CoM z")
+    lo, hi = float(run.com_z.min()), float(run.com_z.max())
+    if ref is not None:
+        lo, hi = min(lo, ref.z_c), max(hi, ref.z_c)
+    pad = max(0.25 * (hi - lo), 0.002)
+    ax.set_ylim((lo - pad) * 100, (hi + pad) * 100)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("CoM z (cm)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=8, ncol=2)
+    c = result.comparison
+    extra = f"; variation {c['z_variation_twin_m'] * 1000:.1f} mm peak-to-peak" if c else ""
+    ax.set_title(_title(result, "Fig. 16: height of the CoM" + extra), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
+
+
+def write_figures(result, out) -> dict:
+    out = Path(out)
+    return {"fig14_png": fig14(result, out / "fig14_gcom_xy.png"),
+            "fig15_png": fig15(result, out / "fig15_gcom_y.png"),
+            "fig16_png": fig16(result, out / "fig16_com_z.png")}
