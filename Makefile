@@ -22,7 +22,7 @@ $(STAMP): requirements.txt $(wildcard watschel_*/setup.py watschel_*/package.xml
 	touch $@
 
 demo: install
-	$(PY) -m watschel_keyframes.demo
+	$(PY) -m watschel_sim.demo
 
 test: install
 	$(PY) -m pytest tests $(PYTEST_ARGS)

@@ -45,7 +45,7 @@ def studio(tmp_path):
     shutil.copy(ROOT / "config" / "gaits" / "paper.yaml", gait)
     log = tmp_path / "studio.log"
     with open(log, "w") as fh:
-        proc = subprocess.Popen([sys.executable, "-m", "watschel_keyframes.studio.cli", "--gait", str(gait),
+        proc = subprocess.Popen([sys.executable, "-m", "watschel_sim.studio.cli", "--gait", str(gait),
                                  "--port", str(free_port()), "--no-browser"], stdout=fh, stderr=subprocess.STDOUT,
                                 cwd=ROOT)
         try:

@@ -8,7 +8,7 @@ import pytest
 
 from watschel_ik import forward, inverse
 from watschel_keyframes.gait import load_gait
-from watschel_keyframes.studio.model import (SECTIONS, GaitDocument, PoseState, RobotBody, StudioError,
+from watschel_sim.studio.model import (SECTIONS, GaitDocument, PoseState, RobotBody, StudioError,
                                              matrix_to_quat, pose_ranges, quat_to_matrix, rot_x)
 
 ROOT = Path(__file__).resolve().parents[1]

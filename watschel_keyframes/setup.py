@@ -5,12 +5,12 @@ package_name = "watschel_keyframes"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name, package_name + ".studio"],
+    packages=[package_name],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml", "watschel_ik", "viser", "ruamel.yaml", "yourdfpy"],
+    install_requires=["setuptools", "numpy", "pyyaml", "watschel_ik"],
     zip_safe=True,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",
@@ -20,7 +20,6 @@ setup(
     entry_points={
         "console_scripts": [
             "keyframe_publisher = watschel_keyframes.publisher_node:main",
-            "watschel-studio = watschel_keyframes.studio.cli:main",
         ],
     },
 )

@@ -21,6 +21,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-ruamel.yaml</exec_depend>
   <!-- PyPI: mujoco==4.0.1, numpy-stl, imageio, imageio-ffmpeg (requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>

@@ -23,8 +23,8 @@ from ruamel.yaml.error import YAMLError
 from watschel_ik.config import ConfigError, Geometry, ServoCalibration, load_geometry, load_servos
 from watschel_ik.kinematics import POSE_NAMES, UnreachableError, forward, inverse
 
-from ..gait import Gait, GaitError, gait_path, load_gait
-from ..sequence import JOINT_NAMES, KeyframeSequence, SequenceError
+from watschel_keyframes.gait import Gait, GaitError, gait_path, load_gait
+from watschel_keyframes.sequence import JOINT_NAMES, KeyframeSequence, SequenceError
 
 SECTIONS = ("start", "cycle", "end")
 """The three parts of a gait's sequence, played start once, cycle `cycles` times, end once."""

@@ -18,9 +18,9 @@ import subprocess
 import sys
 import time
 
-from .gait import gait_path, load_gait
-from .sequence import KeyframeSequence
-from .table import keyframe_table
+from watschel_keyframes.gait import gait_path, load_gait
+from watschel_keyframes.sequence import KeyframeSequence
+from watschel_keyframes.table import keyframe_table
 
 
 def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
@@ -39,7 +39,7 @@ def receive_report(timeout: float, procs=()) -> dict | None:
     from rclpy.node import Node
     from std_msgs.msg import String
 
-    from .ros import sequence_qos
+    from watschel_keyframes.ros import sequence_qos
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -124,7 +124,7 @@ def main(argv=None) -> int:
                             "-p", f"gait:={gait.source}", "-p", f"profile:={a.profile}", "-p", f"cycles:={cycles}"],
                            env=env)
     try:
-        from .ros import receive_sequence
+        from watschel_keyframes.ros import receive_sequence
 
         msg = receive_sequence(timeout=30.0, node_name="watschel_demo")
         if msg is None:

@@ -19,7 +19,7 @@ from viser.extras import ViserUrdf
 from watschel_ik.config import load_geometry, load_servos
 from watschel_ik.kinematics import POSE_NAMES, forward
 
-from ..sequence import JOINT_NAMES
+from watschel_keyframes.sequence import JOINT_NAMES
 from .model import (JOINT_SYMBOLS, GaitDocument, PoseState, RobotBody, StudioError, pose_ranges,
                     quat_to_matrix)
 
@@ -539,7 +539,7 @@ class Studio:
     def publish(seq, topic: str = TOPIC_DEFAULT, timeout: float = 3.0) -> int:
         """Send `seq` on `topic` (watschel_keyframes.ros.publish_sequence); matched subscribers."""
         try:
-            from ..ros import publish_sequence
+            from watschel_keyframes.ros import publish_sequence
         except Exception as e:  # no ROS 2 in this environment: everything else keeps working
             raise StudioError(f"publish unavailable: ROS 2 (rclpy) does not load: {e}") from None
         try:
