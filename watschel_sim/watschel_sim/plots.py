@@ -27,6 +27,19 @@ def _title(result, what):
             f"{m['distance_m'] * 100:.2f} cm in {m['duration_s']:.1f} s")
 
 
+def _finish(fig, ax, result, what, path, xlabel, ylabel, legend_y, ncol):
+    """Labels, grid, legend below the axes, title, save, close: the same for every figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, legend_y), fontsize=8, ncol=ncol)
+    ax.set_title(_title(result, what), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    _plt().close(fig)
+    return str(path)
+
+
 def fig14(result, path):
     plt = _plt()
     run, ref = result.run, result.reference
@@ -41,16 +54,9 @@ def fig14(result, path):
                    edgecolor=LIP_COLOR, label="LIP footsteps p*")
     ax.plot(run.gcom[:, 0] * 100, run.gcom[:, 1] * 100, color=TWIN_COLOR, lw=0.9, label="twin gCoM")
     ax.plot(run.gcom[0, 0] * 100, run.gcom[0, 1] * 100, "o", color=TWIN_COLOR, ms=4)
-    ax.set_xlabel("x (cm, forward)")
-    ax.set_ylabel("y (cm, left)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=3)
-    ax.set_title(_title(result, "Fig. 14: ground projection of the CoM, twin vs 3D-LIP"), fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return str(path)
+    return _finish(fig, ax, result, "Fig. 14: ground projection of the CoM, twin vs 3D-LIP", path,
+                   "x (cm, forward)", "y (cm, left)", -0.14, 3)
 
 
 def fig15(result, path):
@@ -61,18 +67,10 @@ def fig15(result, path):
         ax.plot(run.time, ref.at(run.time)[:, 1] * 100, color=LIP_COLOR, lw=1.4, label="3D-LIP")
         ax.axvspan(*ref.window, color="0.9", zorder=0, label="compared window")
     ax.plot(run.time, run.gcom[:, 1] * 100, color=TWIN_COLOR, lw=0.9, label="twin")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("gCoM y (cm, left)")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=8, ncol=3)
     c = result.comparison
     extra = (f"; amplitude {c['y_amplitude_twin_m'] * 1000:.1f} vs {c['y_amplitude_lip_m'] * 1000:.1f} mm, "
              f"period {c['y_period_twin_s']:.3f} vs {c['y_period_lip_s']:.3f} s") if c else ""
-    ax.set_title(_title(result, "Fig. 15: gCoM along y" + extra), fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return str(path)
+    return _finish(fig, ax, result, "Fig. 15: gCoM along y" + extra, path, "t (s)", "gCoM y (cm, left)", -0.2, 3)
 
 
 def fig16(result, path):
@@ -87,17 +85,9 @@ def fig16(result, path):
         lo, hi = min(lo, ref.z_c), max(hi, ref.z_c)
     pad = max(0.25 * (hi - lo), 0.002)
     ax.set_ylim((lo - pad) * 100, (hi + pad) * 100)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("CoM z (cm)")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=8, ncol=2)
     c = result.comparison
     extra = f"; variation {c['z_variation_twin_m'] * 1000:.1f} mm peak-to-peak" if c else ""
-    ax.set_title(_title(result, "Fig. 16: height of the CoM" + extra), fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return str(path)
+    return _finish(fig, ax, result, "Fig. 16: height of the CoM" + extra, path, "t (s)", "CoM z (cm)", -0.2, 2)
 
 
 def write_figures(result, out) -> dict:
