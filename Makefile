@@ -11,8 +11,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export PYTHONUNBUFFERED := 1
 PYTEST_ARGS ?=
 
-.PHONY: install demo test bench clean
-install: $(STAMP)
+.PHONY: install system demo test bench clean
+install: system $(STAMP)
+
+# Debian packages (AVR toolchain, simavr, clang, Mesa EGL, chromium): installed when missing.
+system:
+	@.ci/install-system
 
 $(STAMP): requirements.txt $(wildcard watschel_*/setup.py watschel_*/package.xml)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
