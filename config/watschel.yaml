@@ -27,7 +27,9 @@ servo_model:
   max_torque: 0.2              # N m, peak
   max_speed: 0.8726646259971648  # rad/s (50 deg/s)
 
-# Keyframe sequences: the most keyframes one sequence may hold. The firmware's stored-sequence
-# capacity must be at least this (the firmware build checks it).
+# Keyframe sequences: the most keyframes one sequence may hold. The firmware keeps two of them in
+# its 2 KB SRAM (the stored sequence and the upload being staged beside it, 7 bytes a keyframe) so
+# that an upload replaces the stored sequence only once complete and valid, at every size: 100
+# is what fits with the stack margin (firmware/README.md); SAVE's EEPROM takes up to 144.
 sequence:
-  max_keyframes: 128
+  max_keyframes: 100

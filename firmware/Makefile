@@ -32,10 +32,14 @@ $(BUILD)/watschel.hex: $(BUILD)/watschel.elf
 	avr-objcopy -O ihex -R .eeprom $< $@
 
 # Flash = .text + .data; static RAM = .data + .bss (the stack gets the rest of the 2048 bytes).
+# The deepest call path uses about 112 bytes of stack and STATUS must show >= 100 never used: the
+# build fails below STACK_MIN (raise sequence.max_keyframes only while this passes).
+STACK_MIN := 230
 size: $(BUILD)/watschel.elf
-	@avr-size -A $< | awk '/^\.text/{t=$$2} /^\.data/{d=$$2} /^\.bss/{b=$$2} \
+	@avr-size -A $< | awk -v min=$(STACK_MIN) '/^\.text/{t=$$2} /^\.data/{d=$$2} /^\.bss/{b=$$2} \
 	END{printf "flash: %d of 32768 bytes (%.1f%%)\nram: %d of 2048 bytes static (%.1f%%), %d left for the stack\n", \
-	t+d, 100*(t+d)/32768, d+b, 100*(d+b)/2048, 2048-d-b}'
+	t+d, 100*(t+d)/32768, d+b, 100*(d+b)/2048, 2048-d-b; \
+	if (2048-d-b < min) {printf "error: under %d bytes left for the stack (sequence.max_keyframes too high?)\n", min; exit 1}}'
 
 $(BUILD)/avr_sim: sim/avr_sim.c | $(BUILD)
 	$(CC) $(SIM_CFLAGS) -o $@ $< $(SIM_LIBS)

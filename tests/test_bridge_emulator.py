@@ -9,11 +9,13 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 from conftest_firmware import F_CPU, reference_pulses, wait_until_holding
 
 from conftest_firmware import bridge, chip  # noqa: F401  (fixtures)
 from watschel_ik.sequence import KeyframeSequence
 from watschel_servo_bridge import protocol as P
+from watschel_servo_bridge.bridge import NakError
 
 FRAME_CYCLES = 320_000   # 20 ms at 16 MHz
 
@@ -112,7 +114,14 @@ def test_upload_replaces_only_when_complete(bridge, servos, geometry):
     b = random_sequence(rng, geometry, geometry.max_keyframes, np.full(geometry.max_keyframes - 1, 60), 100)
     id_a = bridge.upload(a)
     bridge.play(id_a, repeat=0)
-    id_b = bridge.upload(b)             # while a plays: 40 + 128 fit the arena side by side
+    id_b = bridge.upload(b)             # while a plays: the arena holds 2 x max_keyframes
+    s = bridge.status()
+    assert s.playing and s.playing_id == id_a and s.stored_id == id_b and s.stored_keyframes == len(b)
+    # a third one while a (no longer stored) still plays: it may overwrite neither a nor b
+    c = random_sequence(rng, geometry, geometry.max_keyframes, np.full(geometry.max_keyframes - 1, 50), 100)
+    with pytest.raises(NakError, match="BUSY") as e:
+        bridge.upload(c)
+    assert e.value.code == P.Err.BUSY
     s = bridge.status()
     assert s.playing and s.playing_id == id_a and s.stored_id == id_b and s.stored_keyframes == len(b)
     ack = bridge.play(id_b, repeat=1)

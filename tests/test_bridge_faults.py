@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest_firmware import bridge, chip, wait_until_holding  # noqa: F401
+from conftest_firmware import bridge, chip, reference_pulses, wait_until_holding  # noqa: F401
 
 from watschel_ik.sequence import KeyframeSequence
 from watschel_servo_bridge import protocol as P
@@ -152,6 +152,51 @@ def test_reset_during_upload(chip, bridge, servos, geometry):
     seq_id = bridge.upload(seq)                         # the retry succeeds
     assert bridge.status().stored_keyframes == geometry.max_keyframes
     bridge.play(seq_id)
+
+
+def test_strict_replace_at_max_size(chip, bridge, servos, geometry):
+    """A stored max_keyframes sequence keeps playing, unchanged, through an aborted and a refused
+    max_keyframes upload; only the completed upload replaces it (arena = 2 x max_keyframes)."""
+    n = geometry.max_keyframes
+    a = seq_of(geometry, n, step=0.02, seed=5)
+    b = seq_of(geometry, n, step=0.03, seed=6)
+    id_a = bridge.upload(a)
+    ack = bridge.play(id_a, repeat=0)
+    wire = to_wire(b, servos, bridge.info)
+    pl = P.upload_payloads(77, wire.times_ms, wire.pulses)
+    for k in range(len(pl) - 1):                       # all but the last chunk, then the host goes away
+        r = raw(bridge, P.Msg.UPLOAD, pl[k], tag=140 + k % 50)
+        assert r.type == P.Msg.ACK
+    s = bridge.status()
+    assert s.staged == (len(pl) - 1) * P.MAX_CHUNK and s.stored_id == id_a and s.stored_keyframes == n
+    n_ = P.Nak.decode(raw(bridge, P.Msg.PLAY, P.encode_play(77, 1), tag=199).payload)
+    assert n_.code == P.Err.UNKNOWN_SEQUENCE and n_.detail == id_a
+    bad = wire.pulses.copy()                           # a restart whose last chunk is out of limit
+    bad[n - 1, 2] = bridge.info.pulse_max[2] + 1
+    plb = P.upload_payloads(78, wire.times_ms, bad)
+    for k, p in enumerate(plb):
+        r = raw(bridge, P.Msg.UPLOAD, p, tag=100 + k % 40)
+        if r.type != P.Msg.ACK:
+            break
+    n_ = P.Nak.decode(r.payload)
+    assert (n_.code, n_.detail, n_.extra) == (P.Err.PULSE_LIMIT, n - 1, 2)
+    s = bridge.status()
+    assert s.playing and s.playing_id == id_a and s.stored_id == id_a and s.stored_keyframes == n
+    assert s.staged == 0 and s.late_frames == 0
+    # every frame so far is a's, repeated: nothing of either upload reached the servos
+    end = ack.start_frame + round(a.duration / 0.02) + 10       # into a's second cycle
+    deadline = time.monotonic() + 20
+    while len(chip.frames()[0]) <= end + 1 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    starts, widths = chip.frames()
+    frames = np.arange(ack.start_frame, len(starts) - 1)
+    want = reference_pulses(a, servos, ack.start_frame, frames, widths[ack.start_frame - 1], repeat=0)
+    assert len(frames) > end - ack.start_frame and np.abs(widths[frames] - want).max() <= 1
+    id_b = bridge.upload(b)                            # complete and valid: now it replaces a
+    s = bridge.status()
+    assert s.stored_id == id_b and s.stored_keyframes == n and s.playing_id == id_a
+    assert bridge.play(id_b, repeat=1).duration_ms == round(b.duration * 1000)
+    assert s.stack_free >= 100, f"only {s.stack_free} bytes of stack never used"
 
 
 def test_oversized_and_out_of_limit(chip, bridge, servos, geometry):

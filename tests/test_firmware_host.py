@@ -40,6 +40,16 @@ def test_generated_header_is_current(tmp_path):
     r = subprocess.run([sys.executable, str(FIRMWARE / "tools" / "gen_config.py"), "--check"],
                        capture_output=True, text=True, env={**os.environ, "WATSCHEL_CONFIG_DIR": str(cfg)})
     assert r.returncode != 0 and "servos.yaml" in r.stderr and "2600" in r.stderr
+    # ... and a max_keyframes under the 100 the firmware must store, or over what the EEPROM holds
+    (cfg / "servos.yaml").write_text(text)
+    wtext = (ROOT / "config" / "watschel.yaml").read_text()
+    assert re.search(r"max_keyframes: \d+", wtext)
+    for bad in (99, 145):
+        (cfg / "watschel.yaml").write_text(re.sub(r"max_keyframes: \d+", f"max_keyframes: {bad}", wtext, count=1))
+        r = subprocess.run([sys.executable, str(FIRMWARE / "tools" / "gen_config.py"), "--check"],
+                           capture_output=True, text=True, env={**os.environ, "WATSCHEL_CONFIG_DIR": str(cfg)})
+        assert r.returncode != 0 and "watschel.yaml" in r.stderr and "sequence.max_keyframes" in r.stderr, r.stderr
+        assert str(bad) in r.stderr
 
 
 def test_avr_build_fits(geometry):
@@ -48,7 +58,9 @@ def test_avr_build_fits(geometry):
     ram = re.search(r"ram: (\d+) of 2048 bytes static .* (\d+) left for the stack", out)
     assert flash and ram, out
     assert int(flash.group(1)) < 32768 - 2048          # leaves room for a bootloader
-    assert int(ram.group(2)) >= 256                     # stack headroom (measured in STATUS too)
+    # stack headroom: the arena (2 x max_keyframes x 7 B) leaves ~240 B; the deepest path uses ~112 B
+    # and STATUS must show >= 100 B never used (tests/test_bridge_faults.py measures it on the chip)
+    assert int(ram.group(2)) >= 230
     hex_file = FIRMWARE / "build" / "watschel.hex"
     assert hex_file.is_file() and hex_file.read_text().startswith(":")
     # the firmware build itself refuses a capacity below sequence.max_keyframes

@@ -198,7 +198,7 @@ def test_mapping_rejects_bad_arguments_and_too_many_keyframes(geometry):
         with pytest.raises(MappingError, match=words):
             to_task_keyframes(res, geometry, **kwargs)
     long = plan([0.1] * 70, 0.2, 0.5, 1.0)
-    with pytest.raises(MappingError, match="more than sequence.max_keyframes = 128"):
+    with pytest.raises(MappingError, match=f"more than sequence.max_keyframes = {geometry.max_keyframes}"):
         to_task_keyframes(long, geometry)
 
 

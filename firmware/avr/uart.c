@@ -5,7 +5,7 @@
 #include "board.h"
 
 #define RX_SIZE 64   /* powers of two */
-#define TX_SIZE 32
+#define TX_SIZE 16   /* holds an ACK or NAK (14 bytes); longer replies wait for it to drain */
 static volatile uint8_t rx_buf[RX_SIZE], tx_buf[TX_SIZE];
 static volatile uint8_t rx_head, rx_tail, tx_head, tx_tail;
 static volatile uint16_t overruns;

@@ -2,8 +2,6 @@
 #include "ws_crc.h"
 #include "ws_hal.h"
 
-const uint16_t ws_pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
-const uint16_t ws_pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
 const uint16_t ws_home_pulse[WS_SERVO_COUNT] = WS_HOME_PULSE_INIT;
 
 #define EE_MAGIC0 0x57   /* 'W' */
@@ -28,9 +26,17 @@ static void send_frame(uint8_t type, uint8_t tag, const uint8_t *payload, uint8_
     ws_hal_send(c, WS_CRC_LEN);
 }
 
+/* Replies are built in the parser's payload buffer: the request in it has been read by then, and
+ * the stack (what the 2 KB SRAM leaves beside the keyframe arena) stays small. */
+static uint8_t *reply_buf(ws_app_t *a) { return a->parser.payload; }
+
 static void nak(ws_app_t *a, uint8_t req, uint8_t err, uint16_t detail, uint8_t extra)
 {
-    uint8_t p[WS_NAK_LEN] = {req, err, (uint8_t)detail, (uint8_t)(detail >> 8), extra};
+    uint8_t *p = reply_buf(a);
+    p[0] = req;
+    p[1] = err;
+    wr16(p + 2, detail);
+    p[4] = extra;
     a->last_error = err;
     if (a->naks != 0xFFFFu)
         a->naks++;
@@ -87,7 +93,7 @@ void ws_app_init(ws_app_t *a)
 
 static void on_info(ws_app_t *a)
 {
-    uint8_t p[WS_INFO_LEN];
+    uint8_t *p = reply_buf(a);
     p[0] = WS_FW_VERSION_MAJOR;
     p[1] = WS_FW_VERSION_MINOR;
     p[2] = WS_PROTOCOL_VERSION;
@@ -119,7 +125,7 @@ static void on_status(ws_app_t *a)
 {
     const ws_player_t *pl = &a->player;
     const ws_parser_t *ps = &a->parser;
-    uint8_t p[WS_STATUS_LEN];
+    uint8_t *p = reply_buf(a);
     uint32_t dropped = (uint32_t)ps->too_long + ps->timeouts;
     p[0] = pl->state;
     p[1] = status_flags(a);
@@ -149,8 +155,7 @@ static void on_status(ws_app_t *a)
 
 static const ws_slot_t *busy_slot(const ws_app_t *a)
 {
-    static const ws_slot_t none = {0, 0, 0, 0};
-    return a->player.state == WS_STATE_PLAYING ? &a->player.slot : &none;
+    return a->player.state == WS_STATE_PLAYING ? &a->player.slot : 0;   /* 0: none */
 }
 
 static void on_upload(ws_app_t *a, const uint8_t *pl, uint8_t len)
@@ -162,8 +167,13 @@ static void on_upload(ws_app_t *a, const uint8_t *pl, uint8_t len)
         nak(a, WS_MSG_UPLOAD, err, detail, extra);
         return;
     }
-    uint8_t p[6] = {WS_MSG_UPLOAD, pl[0], pl[1], (uint8_t)detail, (uint8_t)(detail >> 8), committed};
-    ack(a, p, sizeof p);
+    uint16_t id = rd16(pl);
+    uint8_t *p = reply_buf(a);   /* = pl: read before written */
+    p[0] = WS_MSG_UPLOAD;
+    wr16(p + 1, id);
+    wr16(p + 3, detail);
+    p[5] = committed;
+    ack(a, p, 6);
 }
 
 static void on_play(ws_app_t *a, const uint8_t *pl)
@@ -181,25 +191,31 @@ static void on_play(ws_app_t *a, const uint8_t *pl)
     /* t = 0 is the frame after the last one computed; the pose held is that frame's. */
     uint32_t start = a->computed_for + 1;
     uint32_t d = ws_player_play(&a->player, &a->store, s, repeat, start, a->pulses);
-    uint8_t p[9] = {WS_MSG_PLAY};
+    uint8_t *p = reply_buf(a);
+    p[0] = WS_MSG_PLAY;
     wr32(p + 1, start);
     wr32(p + 5, d);
-    ack(a, p, sizeof p);
+    ack(a, p, 9);
 }
 
 static void on_stop(ws_app_t *a)
 {
     if (a->player.state == WS_STATE_PLAYING)
         ws_player_stop(&a->player, a->pulses);
-    uint8_t p[5] = {WS_MSG_STOP};
+    uint8_t *p = reply_buf(a);
+    p[0] = WS_MSG_STOP;
     wr32(p + 1, a->computed_for);
-    ack(a, p, sizeof p);
+    ack(a, p, 5);
 }
 
 static void on_save(ws_app_t *a, const uint8_t *pl)
 {
     uint8_t flags = pl[0];
-    uint8_t h[WS_EEPROM_HEADER] = {0};
+    uint16_t repeat = rd16(pl + 1);
+    /* header, its read-back and a read-back chunk in the (read) request buffer, not on the stack */
+    uint8_t *h = reply_buf(a), *back = h + WS_EEPROM_HEADER, *chunk = back + WS_EEPROM_HEADER;
+    typedef char fits[(3 * WS_EEPROM_HEADER <= WS_MAX_PAYLOAD) ? 1 : -1];
+    (void)sizeof(fits);
     if (flags & ~(SAVE_AUTOPLAY | SAVE_ERASE)) {
         nak(a, WS_MSG_SAVE, WS_ERR_BAD_ARGUMENT, flags, 0);
         return;
@@ -208,11 +224,14 @@ static void on_save(ws_app_t *a, const uint8_t *pl)
         nak(a, WS_MSG_SAVE, WS_ERR_BUSY, 0, 0);
         return;
     }
+    for (uint8_t i = 0; i < WS_EEPROM_HEADER; i++)
+        h[i] = 0;
     if (flags & SAVE_ERASE) {
         ws_hal_eeprom_write(0, h, WS_EEPROM_HEADER);
         a->flags &= (uint8_t)~(WS_FLAG_EEPROM | WS_FLAG_AUTOPLAY);
-        uint8_t p[3] = {WS_MSG_SAVE, WS_EEPROM_HEADER, 0};
-        ack(a, p, sizeof p);
+        h[0] = WS_MSG_SAVE;
+        wr16(h + 1, WS_EEPROM_HEADER);
+        ack(a, h, 3);
         return;
     }
     const ws_slot_t *s = &a->store.active;
@@ -228,17 +247,15 @@ static void on_save(ws_app_t *a, const uint8_t *pl)
     h[3] = (flags & SAVE_AUTOPLAY) ? EE_AUTOPLAY : 0;
     wr16(h + 4, s->id);
     wr16(h + 6, s->n);
-    wr16(h + 8, rd16(pl + 1));
+    wr16(h + 8, repeat);
     wr16(h + 10, ee_crc(h, data, len));
     ws_hal_eeprom_write(WS_EEPROM_HEADER, data, len);
     ws_hal_eeprom_write(0, h, WS_EEPROM_HEADER);
     /* Read back: a failed write is reported, not assumed. */
-    uint8_t back[WS_EEPROM_HEADER];
     ws_hal_eeprom_read(0, back, WS_EEPROM_HEADER);
     uint16_t crc = ws_crc16(WS_CRC_INIT, back, 10);
     for (uint16_t i = 0; i < len; i += WS_EEPROM_HEADER) {
         uint16_t m = (uint16_t)(len - i < WS_EEPROM_HEADER ? len - i : WS_EEPROM_HEADER);
-        uint8_t chunk[WS_EEPROM_HEADER];
         ws_hal_eeprom_read(WS_EEPROM_HEADER + i, chunk, m);
         crc = ws_crc16(crc, chunk, m);
     }
@@ -251,15 +268,14 @@ static void on_save(ws_app_t *a, const uint8_t *pl)
         a->flags |= WS_FLAG_AUTOPLAY;
     else
         a->flags &= (uint8_t)~WS_FLAG_AUTOPLAY;
-    uint8_t p[3] = {WS_MSG_SAVE};
-    wr16(p + 1, (uint16_t)(len + WS_EEPROM_HEADER));
-    ack(a, p, sizeof p);
+    h[0] = WS_MSG_SAVE;
+    wr16(h + 1, (uint16_t)(len + WS_EEPROM_HEADER));
+    ack(a, h, 3);
 }
 
 static void dispatch(ws_app_t *a)
 {
     ws_parser_t *ps = &a->parser;
-    static const uint8_t fixed_len[7] = {0, 0, 0xFF, 4, 0, 0, 3};  /* by request type; 0xFF: UPLOAD */
     if (ps->version != WS_PROTOCOL_VERSION) {
         nak(a, ps->type, WS_ERR_BAD_VERSION, ps->version, WS_PROTOCOL_VERSION);
         return;
@@ -268,8 +284,10 @@ static void dispatch(ws_app_t *a)
         nak(a, ps->type, WS_ERR_UNKNOWN_TYPE, ps->type, 0);
         return;
     }
-    if (fixed_len[ps->type] != 0xFF && ps->len != fixed_len[ps->type]) {
-        nak(a, ps->type, WS_ERR_BAD_LENGTH, ps->len, fixed_len[ps->type]);
+    /* payload length by request type (UPLOAD: checked per chunk); a switch, not a table in RAM */
+    uint8_t want = ps->type == WS_MSG_PLAY ? 4 : ps->type == WS_MSG_SAVE ? 3 : 0;
+    if (ps->type != WS_MSG_UPLOAD && ps->len != want) {
+        nak(a, ps->type, WS_ERR_BAD_LENGTH, ps->len, want);
         return;
     }
     switch (ps->type) {

@@ -16,8 +16,6 @@ typedef struct {
     uint8_t last_error, flags;
 } ws_app_t;
 
-extern const uint16_t ws_pulse_min[WS_SERVO_COUNT];
-extern const uint16_t ws_pulse_max[WS_SERVO_COUNT];
 extern const uint16_t ws_home_pulse[WS_SERVO_COUNT];
 
 /* Home pose for frame 0, then the sequence saved in EEPROM (playing it if its autoplay flag is set). */

@@ -1,8 +1,8 @@
 #include "ws_store.h"
 #include "ws_crc.h"
 
-static const uint16_t pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
-static const uint16_t pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
+const uint16_t ws_pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
+const uint16_t ws_pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
 
 typedef char ws_assert_offsets_fit[(WS_PULSE_RANGE_MAX <= 1023) ? 1 : -1];   /* 10-bit offsets */
 typedef char ws_assert_four_servos[(WS_SERVO_COUNT == 4) ? 1 : -1];         /* packing below */
@@ -16,27 +16,38 @@ void ws_store_init(ws_store_t *s)
     s->staging.valid = 0;
 }
 
-void ws_kf_pack(uint8_t *d, uint16_t dt, const uint16_t pulse[WS_SERVO_COUNT])
+/* The four 10-bit offsets o0..o3 into bytes 2-6. */
+static void pack_offsets(uint8_t *d, uint16_t dt, uint16_t o0, uint16_t o1, uint16_t o2, uint16_t o3)
 {
-    uint16_t o[WS_SERVO_COUNT];
-    for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
-        o[i] = (uint16_t)(pulse[i] - pulse_min[i]) & 0x3FF;
     d[0] = (uint8_t)dt;
     d[1] = (uint8_t)(dt >> 8);
-    d[2] = (uint8_t)o[0];
-    d[3] = (uint8_t)((o[0] >> 8) | (o[1] << 2));
-    d[4] = (uint8_t)((o[1] >> 6) | (o[2] << 4));
-    d[5] = (uint8_t)((o[2] >> 4) | (o[3] << 6));
-    d[6] = (uint8_t)(o[3] >> 2);
+    d[2] = (uint8_t)o0;
+    d[3] = (uint8_t)((o0 >> 8) | (o1 << 2));
+    d[4] = (uint8_t)((o1 >> 6) | (o2 << 4));
+    d[5] = (uint8_t)((o2 >> 4) | (o3 << 6));
+    d[6] = (uint8_t)(o3 >> 2);
+}
+
+#define OFS(p, i) ((uint16_t)((p) - ws_pulse_min[i]) & 0x3FF)
+
+void ws_kf_pack(uint8_t *d, uint16_t dt, const uint16_t pulse[WS_SERVO_COUNT])
+{
+    pack_offsets(d, dt, OFS(pulse[0], 0), OFS(pulse[1], 1), OFS(pulse[2], 2), OFS(pulse[3], 3));
+}
+
+/* A wire record's pulses (u16 LE x 4 at w), straight from the payload: no copy on the stack. */
+static void pack_wire(uint8_t *d, uint16_t dt, const uint8_t *w)
+{
+    pack_offsets(d, dt, OFS(rd16(w), 0), OFS(rd16(w + 2), 1), OFS(rd16(w + 4), 2), OFS(rd16(w + 6), 3));
 }
 
 void ws_kf_unpack(const uint8_t *d, uint16_t *dt, uint16_t pulse[WS_SERVO_COUNT])
 {
     *dt = rd16(d);
-    pulse[0] = pulse_min[0] + (uint16_t)(d[2] | ((uint16_t)(d[3] & 0x03) << 8));
-    pulse[1] = pulse_min[1] + (uint16_t)((d[3] >> 2) | ((uint16_t)(d[4] & 0x0F) << 6));
-    pulse[2] = pulse_min[2] + (uint16_t)((d[4] >> 4) | ((uint16_t)(d[5] & 0x3F) << 4));
-    pulse[3] = pulse_min[3] + (uint16_t)((d[5] >> 6) | ((uint16_t)d[6] << 2));
+    pulse[0] = ws_pulse_min[0] + (uint16_t)(d[2] | ((uint16_t)(d[3] & 0x03) << 8));
+    pulse[1] = ws_pulse_min[1] + (uint16_t)((d[3] >> 2) | ((uint16_t)(d[4] & 0x0F) << 6));
+    pulse[2] = ws_pulse_min[2] + (uint16_t)((d[4] >> 4) | ((uint16_t)(d[5] & 0x3F) << 4));
+    pulse[3] = ws_pulse_min[3] + (uint16_t)((d[5] >> 6) | ((uint16_t)d[6] << 2));
 }
 
 void ws_store_get(const ws_store_t *s, const ws_slot_t *slot, uint16_t k, uint16_t *dt,
@@ -47,27 +58,21 @@ void ws_store_get(const ws_store_t *s, const ws_slot_t *slot, uint16_t k, uint16
 
 static uint8_t overlaps(uint16_t base, uint16_t n, const ws_slot_t *o)
 {
-    return o->valid && o->n && base < o->base + o->n && o->base < base + n;
+    return o && o->valid && o->n && base < o->base + o->n && o->base < base + n;
 }
 
-/* Where a new sequence of n keyframes goes: the end of the arena away from the stored one, so
- * the stored sequence stays playable until the new one is complete. Only when both cannot fit
- * side by side is the stored sequence dropped (never the one the player is reading). */
-static uint8_t place(ws_store_t *s, uint16_t n, const ws_slot_t *busy, uint16_t *base)
+/* Where a new sequence of n <= WS_CAPACITY keyframes goes: the end of the arena away from the
+ * stored one. The arena is 2 x WS_CAPACITY, so it always fits beside the stored sequence, which
+ * stays intact and playable until the new one is complete. The stored sequence is never dropped:
+ * the only refusal (BUSY) is when the player still reads an older sequence that is no longer the
+ * stored one and the new one fits beside neither (STOP, or wait for the end, and upload again). */
+static uint8_t place(const ws_store_t *s, uint16_t n, const ws_slot_t *busy, uint16_t *base)
 {
     const uint16_t cand[2] = {0, (uint16_t)(WS_ARENA_KEYFRAMES - n)};
     uint8_t first = (s->active.valid && s->active.base == 0) ? 1 : 0;
     for (uint8_t i = 0; i < 2; i++) {
         uint16_t b = cand[(first + i) & 1];
         if (!overlaps(b, n, &s->active) && !overlaps(b, n, busy)) {
-            *base = b;
-            return WS_ERR_NONE;
-        }
-    }
-    for (uint8_t i = 0; i < 2; i++) {
-        uint16_t b = cand[i];
-        if (!overlaps(b, n, busy)) {
-            s->active.valid = 0;
             *base = b;
             return WS_ERR_NONE;
         }
@@ -131,7 +136,7 @@ uint8_t ws_store_upload(ws_store_t *s, const uint8_t *pl, uint8_t len, const ws_
         }
         for (uint8_t i = 0; i < WS_SERVO_COUNT; i++) {
             uint16_t p = rd16(kf + 4 + 2 * i);
-            if (p < pulse_min[i] || p > pulse_max[i]) {
+            if (p < ws_pulse_min[i] || p > ws_pulse_max[i]) {
                 *detail = idx;
                 *extra = i;
                 st->valid = 0;
@@ -161,10 +166,7 @@ uint8_t ws_store_upload(ws_store_t *s, const uint8_t *pl, uint8_t len, const ws_
     prev = s->st_last_t;
     for (uint8_t k = 0; k < count; k++, kf += WS_KEYFRAME_WIRE_LEN) {
         uint32_t t = rd32(kf);
-        uint16_t p[WS_SERVO_COUNT];
-        for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
-            p[i] = rd16(kf + 4 + 2 * i);
-        ws_kf_pack(&s->arena[(uint16_t)(st->base + st->n + k) * WS_KF_BYTES], (uint16_t)(t - prev), p);
+        pack_wire(&s->arena[(uint16_t)(st->base + st->n + k) * WS_KF_BYTES], (uint16_t)(t - prev), kf + 4);
         prev = t;
     }
     s->st_run_crc = ws_crc16(s->st_run_crc, pl + WS_UPLOAD_HEADER_LEN, (uint16_t)count * WS_KEYFRAME_WIRE_LEN);

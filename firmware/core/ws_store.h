@@ -1,27 +1,34 @@
-/* Sequence store: an arena of packed keyframes holding the active sequence at one end and the
- * upload being staged at the other, so an upload replaces the stored sequence only after it has
- * arrived complete and validated. Portable (AVR and host). */
+/* Sequence store: an arena of packed keyframes, twice the capacity of one sequence, holding the
+ * active sequence at one end and the upload being staged at the other. Any upload of up to
+ * WS_CAPACITY keyframes fits beside any stored sequence, so the stored sequence stays intact and
+ * playable until the new one has arrived complete and validated, at every allowed size.
+ * Portable (AVR and host). */
 #ifndef WS_STORE_H
 #define WS_STORE_H
 #include <stdint.h>
 #include "ws_config.h"
 #include "ws_protocol.h"
 
+/* Hard pulse limits (µs) per servo, from config/servos.yaml. */
+extern const uint16_t ws_pulse_min[WS_SERVO_COUNT];
+extern const uint16_t ws_pulse_max[WS_SERVO_COUNT];
+
 /* Packed keyframe: dt_ms u16 (time since the previous keyframe; keyframe 0: since t=0), then the
  * four pulses as 10-bit offsets from WS_PULSE_MIN (40 bits). */
 #define WS_KF_BYTES 7
-#define WS_ARENA_KEYFRAMES 176
 #define WS_EEPROM_SIZE 1024
 #define WS_EEPROM_HEADER 16
 #define WS_EEPROM_CAPACITY ((WS_EEPROM_SIZE - WS_EEPROM_HEADER) / WS_KF_BYTES)
-/* Keyframes one sequence may hold: what SAVE can put into the EEPROM. */
-#define WS_CAPACITY WS_EEPROM_CAPACITY
+/* Keyframes one sequence may hold: sequence.max_keyframes (config/watschel.yaml). The arena holds
+ * two of them, the stored one and the upload being staged: strict replacement at every size. */
+#define WS_CAPACITY WS_CONFIG_MAX_KEYFRAMES
+#define WS_ARENA_KEYFRAMES (2 * WS_CAPACITY)
 
-#if WS_CAPACITY < WS_CONFIG_MAX_KEYFRAMES
-#error "firmware keyframe capacity is below sequence.max_keyframes in config/watschel.yaml"
+#if WS_CAPACITY < 100
+#error "sequence.max_keyframes in config/watschel.yaml is below the 100 keyframes the firmware must store"
 #endif
-#if WS_CAPACITY > WS_ARENA_KEYFRAMES
-#error "arena smaller than one sequence"
+#if WS_CAPACITY > WS_EEPROM_CAPACITY
+#error "sequence.max_keyframes in config/watschel.yaml is more than SAVE can put into the EEPROM"
 #endif
 
 typedef struct {
@@ -43,7 +50,8 @@ void ws_kf_unpack(const uint8_t *src, uint16_t *dt_ms, uint16_t pulse[WS_SERVO_C
 /* Keyframe k of a slot. */
 void ws_store_get(const ws_store_t *s, const ws_slot_t *slot, uint16_t k, uint16_t *dt_ms,
                   uint16_t pulse[WS_SERVO_COUNT]);
-/* Apply one UPLOAD payload. `busy` is the arena region the player is reading (n = 0: none).
+/* Apply one UPLOAD payload. `busy` is the arena region the player is reading (NULL or n = 0: none); the
+ * stored sequence is never dropped: an upload that fits beside neither it nor `busy` is BUSY.
  * Returns WS_ERR_*; *detail names the offending keyframe index (or the count / expected index),
  * *extra the servo for WS_ERR_PULSE_LIMIT; *committed is set when the sequence became active. */
 uint8_t ws_store_upload(ws_store_t *s, const uint8_t *payload, uint8_t len, const ws_slot_t *busy,

@@ -1,6 +1,7 @@
 /* libFuzzer target: arbitrary bytes into the frame parser and request handling, with servo frames
- * computed in between. Oracles: ASan/UBSan, every reply is a well-formed frame, and no pulse ever
- * leaves its limits. Input: per byte pair (gap, data): gap&0x0F ms pass before data arrives, and
+ * computed in between. Oracles: ASan/UBSan, every reply is a well-formed frame, no pulse ever
+ * leaves its limits, the stored sequence (slot and keyframe bytes) changes only with the ACK that
+ * commits an upload, and the keyframes being played never change. Input: per byte pair (gap, data): gap&0x0F ms pass before data arrives, and
  * gap&0x80 computes the frames of that time; the first 1024 bytes are taken as the EEPROM (boot). */
 #include <stdint.h>
 #include <stdlib.h>
@@ -10,6 +11,25 @@
 #include "ws_crc.h"
 
 static ws_app_t app;
+static uint8_t shadow[sizeof app.store.arena];
+
+static int same_region(const ws_slot_t *s)
+{
+    return !s->valid || !s->n ||
+           !memcmp(shadow + s->base * WS_KF_BYTES, app.store.arena + s->base * WS_KF_BYTES, s->n * WS_KF_BYTES);
+}
+
+static int same_slot(const ws_slot_t *a, const ws_slot_t *b)
+{
+    return a->valid == b->valid && (!a->valid || (a->id == b->id && a->n == b->n && a->base == b->base));
+}
+
+/* The reply in host_tx commits an upload (ACK of UPLOAD, committed = 1). */
+static int committed_reply(void)
+{
+    return host_tx_len >= WS_FRAME_OVERHEAD + 6 && host_tx[3] == WS_MSG_ACK && host_tx[5] == 6 &&
+           host_tx[6] == WS_MSG_UPLOAD && host_tx[11] == 1;
+}
 
 static void check_replies(void)
 {
@@ -51,7 +71,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                         abort();
             }
         }
+        ws_slot_t active = app.store.active, playing = app.player.slot;
+        uint8_t was_playing = app.player.state == WS_STATE_PLAYING;
+        memcpy(shadow, app.store.arena, sizeof shadow);
         ws_app_rx(&app, data[i + 1], ms);
+        if (!committed_reply() && (!same_slot(&active, &app.store.active) || !same_region(&active)))
+            abort();   /* the stored sequence changed without a completed, valid upload */
+        if (was_playing && !same_region(&playing))
+            abort();   /* the keyframes being played were overwritten */
         check_replies();
     }
     return 0;

@@ -8,6 +8,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "watschel_servo_bridge"))
+sys.path.insert(0, str(ROOT / "watschel_ik"))
+from watschel_ik.config import load_geometry  # noqa: E402
 from watschel_servo_bridge import protocol as P  # noqa: E402
 
 
@@ -23,7 +25,18 @@ def main() -> int:
     t = [100 + 97 * i for i in range(20)]
     p = [[lo[j] + (i * 37 + j * 11) % (hi[j] - lo[j]) for j in range(4)] for i in range(20)]
     upload = [P.encode_frame(P.Msg.UPLOAD, k + 1, pl) for k, pl in enumerate(P.upload_payloads(7, t, p))]
+    # two max_keyframes sequences: the stored one must survive the second until it is complete
+    n = load_geometry().max_keyframes
+    tn = [40 + 20 * i for i in range(n)]
+    pa = [[lo[j] + (i * 53 + j * 7) % (hi[j] - lo[j]) for j in range(4)] for i in range(n)]
+    pb = [[hi[j] - (i * 29 + j * 5) % (hi[j] - lo[j]) for j in range(4)] for i in range(n)]
+    big_a = [P.encode_frame(P.Msg.UPLOAD, 20 + k % 100, pl) for k, pl in enumerate(P.upload_payloads(8, tn, pa))]
+    big_b = [P.encode_frame(P.Msg.UPLOAD, 130 + k % 100, pl) for k, pl in enumerate(P.upload_payloads(9, tn, pb))]
     seeds = {
+        "replace_max": big_a + big_b[:-1] + [P.encode_frame(P.Msg.PLAY, 5, P.encode_play(8, 1))] + big_b[-1:]
+        + [P.encode_frame(P.Msg.PLAY, 6, P.encode_play(9, 1))],
+        "replace_max_playing": big_a + [P.encode_frame(P.Msg.PLAY, 5, P.encode_play(8, 0))] + big_b
+        + big_a + [P.encode_frame(P.Msg.STOP, 7)] + big_a,
         "hello": [P.encode_frame(P.Msg.HELLO, 1)],
         "status": [P.encode_frame(P.Msg.STATUS, 2)],
         "upload_play": upload + [P.encode_frame(P.Msg.PLAY, 9, P.encode_play(7, 2)),

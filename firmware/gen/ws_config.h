@@ -10,6 +10,6 @@
 #define WS_PULSE_RANGE_MAX 600
 #define WS_HOME_PULSE_INIT {1650, 1450, 1450, 1450}   /* us, every joint at 0 rad (clipped to the limits) */
 #define WS_FRAME_PERIOD_US 20000
-#define WS_CONFIG_MAX_KEYFRAMES 128   /* sequence.max_keyframes */
+#define WS_CONFIG_MAX_KEYFRAMES 100   /* sequence.max_keyframes */
 
 #endif

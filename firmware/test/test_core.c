@@ -177,7 +177,8 @@ static void test_requests(void)
     uint8_t rep[64], len;
     reset_app();
     CHECK(request(WS_MSG_HELLO, NULL, 0, rep, &len) == WS_MSG_INFO && len == WS_INFO_LEN);
-    CHECK(rep[3] == 4 && rd16(rep + 4) == WS_CAPACITY && rd16(rep + 4) >= WS_CONFIG_MAX_KEYFRAMES);
+    CHECK(rep[3] == 4 && rd16(rep + 4) == WS_CAPACITY && rd16(rep + 4) == WS_CONFIG_MAX_KEYFRAMES);
+    CHECK(rd16(rep + 6) == 2 * WS_CAPACITY && rd16(rep + 8) >= WS_CAPACITY && WS_CAPACITY >= 100);
     CHECK(rd16(rep + 14) == ws_pulse_min[0] && rd16(rep + 28) == ws_pulse_max[3]);
     CHECK(request(0x33, NULL, 0, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_UNKNOWN_TYPE);
     CHECK(request(WS_MSG_PLAY, rep, 3, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_LENGTH);
@@ -279,23 +280,146 @@ static void test_double_buffer(void)
 {
     uint8_t rep[64];
     reset_app();
-    make_seq(100, 0, 20);
-    CHECK(upload(1, seq, 100, rep) == WS_MSG_ACK);
+    make_seq(WS_CAPACITY, 0, 20);
+    CHECK(upload(1, seq, WS_CAPACITY, rep) == WS_MSG_ACK);
     CHECK(play(1, 0, rep) == WS_MSG_ACK);
     /* while 1 plays, 2 is staged beside it; committed, 1 keeps playing from its region */
     make_seq(70, 0, 30);
     CHECK(upload(2, seq, 70, rep) == WS_MSG_ACK && rep[5] == 1);
     CHECK(app.store.active.id == 2 && app.player.slot.id == 1);
-    /* a third sequence cannot overwrite the one playing */
-    make_seq(128, 0, 30);
-    CHECK(upload(3, seq, 128, rep) == WS_MSG_NAK && rep[1] == WS_ERR_BUSY);
-    CHECK(app.store.active.id == 2 && app.store.active.valid);
+    /* a third sequence can overwrite neither the one playing nor the stored one: BUSY */
+    make_seq(WS_CAPACITY, 0, 30);
+    CHECK(upload(3, seq, WS_CAPACITY, rep) == WS_MSG_NAK && rep[1] == WS_ERR_BUSY);
+    CHECK(app.store.active.id == 2 && app.store.active.valid && app.store.active.n == 70);
     CHECK(request(WS_MSG_STOP, NULL, 0, rep, NULL) == WS_MSG_ACK);
-    CHECK(upload(3, seq, 128, rep) == WS_MSG_ACK && rep[5] == 1);
-    CHECK(app.store.active.id == 3 && app.store.active.n == 128);
+    CHECK(upload(3, seq, WS_CAPACITY, rep) == WS_MSG_ACK && rep[5] == 1);
+    CHECK(app.store.active.id == 3 && app.store.active.n == WS_CAPACITY);
     uint16_t dt, p[4];
-    ws_store_get(&app.store, &app.store.active, 127, &dt, p);
-    CHECK(!memcmp(p, seq[127].p, 8) && dt == 30);
+    ws_store_get(&app.store, &app.store.active, WS_CAPACITY - 1, &dt, p);
+    CHECK(!memcmp(p, seq[WS_CAPACITY - 1].p, 8) && dt == 30);
+}
+
+/* Send chunks [from, to) of an upload of n keyframes; returns the last reply type. */
+static uint8_t upload_part(uint16_t id, const kf_t *k, uint16_t n, uint16_t from, uint16_t to, uint8_t *reply)
+{
+    static uint8_t wire[200 * 12];
+    for (uint16_t i = 0; i < n; i++) {
+        wr32(wire + 12 * i, k[i].t);
+        for (int j = 0; j < 4; j++)
+            wr16(wire + 12 * i + 4 + 2 * j, k[i].p[j]);
+    }
+    uint16_t crc = ws_crc16(WS_CRC_INIT, wire, 12 * n);
+    uint8_t type = 0;
+    for (uint16_t first = from; first < to; first += WS_MAX_CHUNK) {
+        uint8_t pl[WS_MAX_PAYLOAD], c = (uint8_t)(to - first < WS_MAX_CHUNK ? to - first : WS_MAX_CHUNK);
+        wr16(pl, id); wr16(pl + 2, n); wr16(pl + 4, first); pl[6] = c; wr16(pl + 7, crc);
+        memcpy(pl + 9, wire + 12 * first, 12 * c);
+        type = request(WS_MSG_UPLOAD, pl, (uint8_t)(9 + 12 * c), reply, NULL);
+        if (type != WS_MSG_ACK)
+            return type;
+    }
+    return type;
+}
+
+/* The stored sequence, and the pulses it plays, are those of `k` (n keyframes, id). */
+static int stored_is(uint16_t id, const kf_t *k, uint16_t n)
+{
+    const ws_slot_t *a = &app.store.active;
+    if (!a->valid || a->id != id || a->n != n)
+        return 0;
+    uint32_t t = 0;
+    for (uint16_t i = 0; i < n; i++) {
+        uint16_t dt, p[4];
+        ws_store_get(&app.store, a, i, &dt, p);
+        t += dt;
+        if (t != k[i].t || memcmp(p, k[i].p, sizeof p))
+            return 0;
+    }
+    return 1;
+}
+
+/* Strict replacement at the largest size: a stored WS_CAPACITY-keyframe sequence survives every
+ * failed or aborted WS_CAPACITY-keyframe upload, playing or not, and only the completed upload
+ * replaces it. */
+static void test_strict_replace_max(void)
+{
+    static kf_t a[WS_CAPACITY], b[WS_CAPACITY];
+    uint8_t rep[64];
+    const uint16_t n = WS_CAPACITY, half = (uint16_t)(WS_CAPACITY / 2 / WS_MAX_CHUNK * WS_MAX_CHUNK);
+    for (int playing = 0; playing < 2; playing++) {
+        reset_app();
+        make_seq(n, 40, 20);
+        memcpy(a, seq, sizeof a);
+        make_seq(n, 10, 33);
+        for (uint16_t i = 0; i < n; i++)
+            for (int j = 0; j < 4; j++)   /* other pulses than a's */
+                seq[i].p[j] = (uint16_t)(ws_pulse_max[j] - (seq[i].p[j] - ws_pulse_min[j]));
+        memcpy(b, seq, sizeof b);
+        CHECK(upload(1, a, n, rep) == WS_MSG_ACK && rep[5] == 1);
+        if (playing)
+            CHECK(play(1, 0, rep) == WS_MSG_ACK);
+        uint32_t f = app.computed_for;
+        run_frames(f + 1, f + 3, outbuf);
+        /* 1. aborted half way (the host went away): a stays, and plays */
+        CHECK(upload_part(2, b, n, 0, half, rep) == WS_MSG_ACK && rep[5] == 0 && rd16(rep + 3) == half);
+        CHECK(app.store.staging.valid && app.store.staging.n == half);
+        CHECK(stored_is(1, a, n));
+        /* 2. a restart of the upload that ends on bad content (a pulse past its limit) */
+        memcpy(seq, b, sizeof b);
+        seq[n - 2].p[1] = ws_pulse_max[1] + 1;
+        CHECK(upload(2, seq, n, rep) == WS_MSG_NAK && rep[1] == WS_ERR_PULSE_LIMIT && rd16(rep + 2) == n - 2);
+        CHECK(!app.store.staging.valid && stored_is(1, a, n));
+        /* 3. times not increasing in the last chunk */
+        memcpy(seq, b, sizeof b);
+        seq[n - 1].t = seq[n - 2].t;
+        CHECK(upload(2, seq, n, rep) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_TIME && rd16(rep + 2) == n - 1);
+        CHECK(stored_is(1, a, n));
+        /* 4. all chunks good, the whole-sequence CRC wrong (a chunk of another upload mixed in) */
+        memcpy(seq, b, sizeof b);
+        seq[3].p[0] ^= 1;
+        CHECK(upload_part(2, b, n, 0, WS_MAX_CHUNK, rep) == WS_MSG_ACK);
+        CHECK(upload_part(2, seq, n, WS_MAX_CHUNK, n, rep) == WS_MSG_NAK);   /* its seq_crc differs */
+        CHECK(rep[1] == WS_ERR_BAD_INDEX && rd16(rep + 2) == 0 && stored_is(1, a, n));
+        /* b's records with a wrong seq_crc in every header: all chunks taken, refused at the end */
+        {
+            uint8_t pl[WS_MAX_PAYLOAD];
+            static uint8_t wire[WS_CAPACITY * 12];
+            for (uint16_t i = 0; i < n; i++) {
+                wr32(wire + 12 * i, b[i].t);
+                for (int j = 0; j < 4; j++) wr16(wire + 12 * i + 4 + 2 * j, b[i].p[j]);
+            }
+            uint16_t crc = ws_crc16(WS_CRC_INIT, wire, 12 * n);
+            uint8_t type = 0;
+            for (uint16_t first = 0; first < n; first += WS_MAX_CHUNK) {
+                uint8_t c = (uint8_t)(n - first < WS_MAX_CHUNK ? n - first : WS_MAX_CHUNK);
+                wr16(pl, 2); wr16(pl + 2, n); wr16(pl + 4, first); pl[6] = c; wr16(pl + 7, (uint16_t)(crc ^ 0x0100));
+                memcpy(pl + 9, wire + 12 * first, 12 * c);
+                type = request(WS_MSG_UPLOAD, pl, (uint8_t)(9 + 12 * c), rep, NULL);
+                if (type != WS_MSG_ACK)
+                    break;
+            }
+            CHECK(type == WS_MSG_NAK && rep[1] == WS_ERR_SEQ_CRC && stored_is(1, a, n));
+        }
+        /* 5. PLAY of the half-uploaded id is refused; the stored one still plays */
+        CHECK(upload_part(2, b, n, 0, n - 1, rep) == WS_MSG_ACK && rep[5] == 0);
+        CHECK(play(2, 1, rep) == WS_MSG_NAK && rep[1] == WS_ERR_UNKNOWN_SEQUENCE && rd16(rep + 2) == 1);
+        CHECK(stored_is(1, a, n) && app.store.staging.n == n - 1);
+        if (playing) {   /* it has been playing a all along */
+            CHECK(app.player.state == WS_STATE_PLAYING && app.player.slot.id == 1);
+        } else {
+            CHECK(play(1, 1, rep) == WS_MSG_ACK);
+            uint32_t s0 = rd32(rep + 1);
+            run_frames(s0, s0 + 4, outbuf);
+            CHECK(outbuf[4][2] == ref(a, n, app.player.start, 80, 2));
+        }
+        f = app.computed_for;
+        run_frames(f + 1, f + 3, outbuf);
+        /* 6. the last chunk completes it: now (and only now) b replaces a */
+        CHECK(upload_part(2, b, n, n - 1, n, rep) == WS_MSG_ACK && rep[5] == 1);
+        CHECK(stored_is(2, b, n) && !app.store.staging.valid);
+        CHECK(request(WS_MSG_STOP, NULL, 0, rep, NULL) == WS_MSG_ACK);
+        CHECK(play(2, 1, rep) == WS_MSG_ACK && rd32(rep + 5) == b[n - 1].t);
+    }
 }
 
 static void test_eeprom(void)
@@ -329,6 +453,7 @@ int main(void)
     test_playback();
     test_validation();
     test_double_buffer();
+    test_strict_replace_max();
     test_eeprom();
     printf("%d checks, %d failures\n", checks, failures);
     return failures != 0;

@@ -17,6 +17,9 @@ sys.path.insert(0, str(ROOT / "watschel_ik"))
 from watschel_ik.config import JOINT_NAMES, load_geometry, load_servos  # noqa: E402
 
 OUT = ROOT / "firmware" / "gen" / "ws_config.h"
+MIN_KEYFRAMES = 100   # what the firmware must store
+MAX_KEYFRAMES = 144   # what SAVE fits into the EEPROM; the SRAM bound (2 x 7 bytes a keyframe) is
+                      # the build's stack check (Makefile STACK_MIN): 100 today
 
 
 def render(geometry, servos) -> str:
@@ -28,6 +31,12 @@ def render(geometry, servos) -> str:
                          f"got {servos.frame_period}")
     if np.any(lo < 500) or np.any(hi > 2500):
         raise SystemExit(f"{servos.source}: pulse limits must lie in [500, 2500] us, got {lo}..{hi}")
+    # The firmware holds two sequences of max_keyframes (stored + staged upload, 7 bytes a keyframe)
+    # beside its stack; SAVE puts one into the 1024-byte EEPROM (16-byte header): at most 144.
+    if not MIN_KEYFRAMES <= geometry.max_keyframes <= MAX_KEYFRAMES:
+        raise SystemExit(f"{geometry.source or 'config/watschel.yaml'}: sequence.max_keyframes must be in "
+                         f"[{MIN_KEYFRAMES}, {MAX_KEYFRAMES}] for the ATmega328P firmware (at least "
+                         f"{MIN_KEYFRAMES} stored, one sequence in the EEPROM), got {geometry.max_keyframes}")
 
     def arr(v):
         return "{" + ", ".join(str(int(x)) for x in v) + "}"

@@ -78,7 +78,8 @@ ERROR_TEXT = {
     Err.BAD_INDEX: "upload chunk out of order (detail: the keyframe index expected next)",
     Err.BAD_TIME: "keyframe times not strictly increasing or a step over 65.535 s (detail: keyframe)",
     Err.PULSE_LIMIT: "pulse outside the servo's hard limits (detail: keyframe, extra: servo)",
-    Err.BUSY: "not now: the sequence in use would be overwritten, or SAVE while playing",
+    Err.BUSY: ("not now: an older sequence still plays beside the stored one and the upload may overwrite "
+               "neither (STOP, or PLAY the stored one, first), or SAVE while playing"),
     Err.UNKNOWN_SEQUENCE: "PLAY names a sequence id that is not stored (detail: the stored id)",
     Err.NO_SEQUENCE: "no sequence stored",
     Err.SEQ_CRC: "whole-sequence CRC mismatch: the upload was discarded",
