@@ -2,7 +2,7 @@
 
     watschel-sim render --gait paper --profile sim --out run.mp4 --png run.png
     watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json]
-    watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run]
+    watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
 
 To add a subcommand (`walk`, `tune`, ...): write `def add_<name>(sub)` that creates its parser with
@@ -131,12 +131,36 @@ def add_walk(sub) -> None:
 
 
 def cmd_tune(args) -> int:
-    from .tune import TuneSettings, profile_yaml, speed_of, tune, write_profile
+    from .tune import TuneSettings, profile_yaml, speed_of, tune, tuned_gait_yaml, write_profile, write_tuned_gait
 
     st = TuneSettings(gait=args.gait, base_profile=args.profile, foot=args.foot, generations=args.generations,
                       population=args.population, elite=args.elite, low=args.low, high=args.high, seed=args.seed,
-                      episode_s=args.episode, check_s=args.check, spread=args.spread, workers=args.workers)
+                      episode_s=args.episode, check_s=args.check, spread=args.spread, workers=args.workers,
+                      amplitudes=args.amplitudes, alpha_scale=tuple(args.alpha_scale),
+                      step_scale=tuple(args.step_scale), hip_z_offset=tuple(args.hip_z_offset), local=args.local)
+    if args.out_gait and not args.amplitudes:
+        raise ValueError("--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
+    st.validate()  # ValueError naming the setting: exit 2
     result = tune(st, progress=not args.quiet)
+    if args.amplitudes:
+        from pathlib import Path
+
+        from watschel_keyframes.gait import gait_path
+
+        src = gait_path(args.gait)
+        out = Path(args.out_gait) if args.out_gait else src.with_name(src.stem + "_tuned.yaml")
+        if args.json:
+            print(json.dumps(result, indent=2))
+        else:
+            print(f"best: worst-case {result['score']['score_m'] * 100:.2f} cm, nominal "
+                  f"{result['score']['nominal_m'] * 100:.2f} cm in {st.episode_s:g} s = {speed_of(result) * 100:.2f} "
+                  f"cm/s, amplitudes {result['amplitudes']} ({result['evaluated']} candidates, "
+                  f"{result['rejected_unreachable']} unreachable rejected, {result['workers']} workers)")
+            print(tuned_gait_yaml(result, out.stem, args.write_profile))
+        if not args.dry_run:
+            write_tuned_gait(out, result, args.write_profile)
+            print(f"wrote {out} (profile {args.write_profile}); {src} unchanged", file=sys.stderr)
+        return 0
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -166,9 +190,22 @@ def add_tune(sub) -> None:
     p.add_argument("--high", type=float, default=0.5, help="longest segment, s")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--episode", type=float, default=5.0, help="s per scored episode (the paper's 5 s)")
-    p.add_argument("--check", type=float, default=30.0, help="s the best must walk without falling (0: skip)")
+    p.add_argument("--check", type=float, default=30.0, help="s the best must walk, on every twin without falling and forward (0: skip)")
     p.add_argument("--spread", type=float, default=0.1, help="perturbation of friction, mass, servo speed (0.1 = +-10%%)")
     p.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    p.add_argument("--amplitudes", action="store_true",
+                   help="also search alpha/stepp_diff scale factors and a hip_z offset of the start and cycle "
+                        "keyframes (IK-checked); writes a new gait file (--out-gait), never --gait")
+    p.add_argument("--alpha-scale", type=float, nargs=2, default=[0.5, 1.2], metavar=("LO", "HI"),
+                   help="bounds of the factor on alpha (default 0.5 1.2)")
+    p.add_argument("--step-scale", type=float, nargs=2, default=[0.5, 1.3], metavar=("LO", "HI"),
+                   help="bounds of the factor on stepp_diff_1/2 (default 0.5 1.3)")
+    p.add_argument("--hip-z-offset", type=float, nargs=2, default=[-0.005, 0.005], metavar=("LO", "HI"),
+                   help="bounds of the hip_z offset, m (default -0.005 0.005)")
+    p.add_argument("--local", type=float, default=0.0,
+                   help="> 0: generation 0 samples around the start profile with this log-std (0: log-uniform)")
+    p.add_argument("--out-gait", default=None,
+                   help="with --amplitudes: the new gait file (default config/gaits/<gait>_tuned.yaml)")
     p.add_argument("--dry-run", action="store_true", help="do not write the gait file")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
