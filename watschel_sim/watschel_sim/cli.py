@@ -228,13 +228,12 @@ def _feet_job(job):
 
 
 def cmd_feet(args) -> int:
-    import multiprocessing as mp
-
     from .description import load_feet
+    from .tune import pool_context
 
     designs = args.designs or list(load_feet().designs)
     jobs = [(d, args.gait, args.profile, args.duration, args.check) for d in designs]
-    with mp.get_context("fork").Pool(min(len(jobs), os.cpu_count() or 1)) as pool:
+    with pool_context().Pool(min(len(jobs), os.cpu_count() or 1)) as pool:
         rows = pool.map(_feet_job, jobs)
     if args.json:
         print(json.dumps(rows, indent=2))

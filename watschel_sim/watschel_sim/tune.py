@@ -164,8 +164,16 @@ def reachable_joint_poses(keyframes: dict, geometry):
     return dict(zip(names, q))
 
 
-def tune(settings: TuneSettings, progress: bool = True) -> dict:
+def pool_context():
+    """multiprocessing context for episode workers. Not "fork": a parent with threads (rclpy/DDS, a
+    test runner) can leave a lock held in the forked child, which then hangs forever. forkserver
+    forks the workers from a fresh single-threaded server process."""
     import multiprocessing as mp
+
+    return mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+
+
+def tune(settings: TuneSettings, progress: bool = True) -> dict:
 
     from tqdm import tqdm
     from watschel_ik.config import load_geometry
@@ -209,7 +217,7 @@ def tune(settings: TuneSettings, progress: bool = True) -> dict:
         for prof in (s.base_profile, "real"):
             seeds.append(clip([gait.profiles[prof][k] for k in keys] + (seed_amps if s.amplitudes else [])))
     workers = s.workers or os.cpu_count() or 1
-    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    ctx = pool_context()
     total = s.generations * s.population * len(perts)
     history, scored, rejected = [], {}, 0
     lo, hi = math.log(s.low), math.log(s.high)  # the search runs on log(duration): a 20 ms and a 40 ms
