@@ -165,12 +165,12 @@ def reachable_joint_poses(keyframes: dict, geometry):
 
 
 def pool_context():
-    """multiprocessing context for episode workers. Not "fork": a parent with threads (rclpy/DDS, a
-    test runner) can leave a lock held in the forked child, which then hangs forever. forkserver
-    forks the workers from a fresh single-threaded server process."""
+    """multiprocessing context for episode workers: spawn. Not "fork": a parent with threads (rclpy/DDS,
+    a test runner) can leave a lock held in the forked child, which then hangs forever (seen once in
+    the full test suite); with forkserver, Pool.terminate hung joining a worker (seen once too)."""
     import multiprocessing as mp
 
-    return mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+    return mp.get_context("spawn")
 
 
 def tune(settings: TuneSettings, progress: bool = True) -> dict:
@@ -240,6 +240,26 @@ def tune(settings: TuneSettings, progress: bool = True) -> dict:
             z = rng.normal(mean, std)
         return clip(from_search(z))
 
+    def draw_generation(gen):
+        nonlocal rejected
+        cands, poses = [], []
+        pending = list(seeds) if gen == 0 else []
+        tries = 0
+        while len(cands) < s.population and tries < 100 * s.population:
+            c = pending.pop(0) if pending else draw(gen)
+            tries += 1
+            q = joint_poses(c)
+            if q is False:
+                rejected += 1  # out of the IK's reach: rejected, never clamped
+                continue
+            cands.append(c)
+            poses.append(q)
+        if not cands:
+            raise ValueError(f"tune: no candidate of generation {gen} is reachable ({rejected} rejected by "
+                             f"watschel_ik.inverse); narrow --alpha-scale/--step-scale/--hip-z-offset")
+        return cands, poses
+
+    first = draw_generation(0)  # before any worker starts: an unreachable search box fails at once
     with ctx.Pool(workers, initializer=_init_worker, initargs=(str(path), s.foot, perts)) as pool, \
             tqdm(total=total, desc="tune", unit="episode", disable=not progress, dynamic_ncols=True, mininterval=1.0) as bar:
 
@@ -253,21 +273,7 @@ def tune(settings: TuneSettings, progress: bool = True) -> dict:
             return np.array(out, dtype=object).reshape(len(cands), len(perts), 2)
 
         for gen in range(s.generations):
-            cands, poses = [], []
-            pending = list(seeds) if gen == 0 else []
-            tries = 0
-            while len(cands) < s.population and tries < 100 * s.population:
-                c = pending.pop(0) if pending else draw(gen)
-                tries += 1
-                q = joint_poses(c)
-                if q is False:
-                    rejected += 1  # out of the IK's reach: rejected, never clamped
-                    continue
-                cands.append(c)
-                poses.append(q)
-            if not cands:
-                raise ValueError(f"tune: no candidate of generation {gen} is reachable ({rejected} rejected by "
-                                 f"watschel_ik.inverse); narrow --alpha-scale/--step-scale/--hip-z-offset")
+            cands, poses = first if gen == 0 else draw_generation(gen)
             res = evaluate(cands, poses, s.episode_s)
             for c, r in zip(cands, res):
                 dist = [float(x) for x in r[:, 0]]
