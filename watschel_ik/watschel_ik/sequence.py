@@ -121,6 +121,12 @@ class KeyframeSequence:
         return cls(times, rows, joint_names=names)
 
 
+def split_seconds(t: float) -> tuple[int, int]:
+    """(sec, nanosec) of a time in seconds, rounded to the nanosecond: the fields of ROS Time/Duration."""
+    ns = int(round(float(t) * 1e9))
+    return ns // 10**9, ns % 10**9
+
+
 def trajectory_msg(times, rows, names, frame_id: str = ""):
     """A JointTrajectory with one point per keyframe: positions = rows[k], time_from_start = times[k]."""
     from builtin_interfaces.msg import Duration
@@ -130,9 +136,9 @@ def trajectory_msg(times, rows, names, frame_id: str = ""):
     msg.header.frame_id = frame_id
     msg.joint_names = list(names)
     for t, q in zip(times, rows):
-        ns = int(round(float(t) * 1e9))
+        sec, nanosec = split_seconds(t)
         msg.points.append(JointTrajectoryPoint(
-            positions=[float(v) for v in q], time_from_start=Duration(sec=ns // 10**9, nanosec=ns % 10**9)))
+            positions=[float(v) for v in q], time_from_start=Duration(sec=sec, nanosec=nanosec)))
     return msg
 
 

@@ -27,7 +27,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from watschel_ik.config import load_geometry, load_servos
 from watschel_keyframes.ros import TASK_TOPIC, run_node, sequence_qos
-from watschel_keyframes.sequence import trajectory_msg
+from watschel_keyframes.sequence import split_seconds, trajectory_msg
 
 from .config import (PARAMETERS, LipConfig, LipConfigError, default_config, from_parameters,
                      load_config)
@@ -61,8 +61,7 @@ def com_path_msg(plan, frame_id: str) -> PathMsg:
     for t, x, y, z in zip(s.t, s.x, s.y, s.z):
         ps = PoseStamped()
         ps.header.frame_id = frame_id
-        ns = int(round(float(t) * 1e9))
-        ps.header.stamp.sec, ps.header.stamp.nanosec = ns // 10**9, ns % 10**9
+        ps.header.stamp.sec, ps.header.stamp.nanosec = split_seconds(t)
         ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = float(x), float(y), float(z)
         msg.poses.append(ps)
     return msg

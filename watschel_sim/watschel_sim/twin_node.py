@@ -34,7 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from watschel_keyframes.ros import TOPIC, sequence_qos
-from watschel_keyframes.sequence import KeyframeSequence
+from watschel_keyframes.sequence import KeyframeSequence, split_seconds
 
 from .twin import Twin
 
@@ -42,8 +42,8 @@ MAX_CATCH_UP = 0.1  # s of wall time one tick catches up at most, so a stalled p
 
 
 def stamp(t: float) -> Time:
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 10**9, nanosec=ns % 10**9)
+    sec, nanosec = split_seconds(t)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 class TwinNode(Node):
