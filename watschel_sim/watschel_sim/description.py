@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 import struct
+import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,7 +46,7 @@ def description_dir() -> Path:
     """Folder with watschel.urdf, meshes/, watschel.xml, scene.xml and parts.yaml.
 
     Order: $WATSCHEL_DESCRIPTION_DIR, the repository's urdf/ (editable installs), the installed
-    share/watschel_sim/urdf.
+    share/watschel_sim/urdf (colcon: the ament index; pip: <prefix>/share).
     """
     env = os.environ.get("WATSCHEL_DESCRIPTION_DIR")
     candidates = [Path(env)] if env else []
@@ -56,6 +57,7 @@ def description_dir() -> Path:
         candidates.append(Path(get_package_share_directory("watschel_sim")) / "urdf")
     except Exception:  # not in an ament index
         pass
+    candidates.append(Path(sys.prefix) / "share" / "watschel_sim" / "urdf")
     for c in candidates:
         if (c / PARTS_FILE).is_file():
             return c

@@ -10,7 +10,6 @@ from __future__ import annotations
 import copy
 import math
 import os
-import sys
 import tempfile
 from dataclasses import dataclass
 from functools import partial
@@ -498,27 +497,16 @@ def _number(x: float):
 
 # ----------------------------------------------------------------------------- robot drawing geometry
 def default_urdf() -> Path:
-    """urdf/watschel.urdf of the repository (or $WATSCHEL_URDF)."""
+    """$WATSCHEL_URDF, else watschel.urdf in the robot description folder (watschel_sim.description)."""
     env = os.environ.get("WATSCHEL_URDF")
     if env:
         return Path(env)
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        cand = parent / "urdf" / "watschel.urdf"
-        if cand.is_file():
-            return cand
-    try:
-        from ament_index_python.packages import get_package_share_directory
+    from watschel_sim.description import description_dir
 
-        cand = Path(get_package_share_directory("watschel_sim")) / "urdf" / "watschel.urdf"
-        if cand.is_file():
-            return cand
-    except Exception:  # not in an ament index
-        pass
-    cand = Path(sys.prefix) / "share" / "watschel_sim" / "urdf" / "watschel.urdf"  # pip install
-    if cand.is_file():
-        return cand
-    raise StudioError("cannot find urdf/watschel.urdf (set WATSCHEL_URDF)")
+    try:
+        return description_dir() / "watschel.urdf"
+    except ConfigError as e:
+        raise StudioError(f"cannot find urdf/watschel.urdf (set WATSCHEL_URDF): {e}") from None
 
 
 def rot_x(angle: float) -> np.ndarray:
