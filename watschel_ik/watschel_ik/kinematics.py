@@ -111,20 +111,28 @@ def _check(pose, g: Geometry):
     return out, lengths
 
 
+def _eq7(length, step, cand, a, b, lo2, hi2):
+    """For candidate δ_i1 (P, K): δ_i2 from eq. (7)/(10) and eq. (8)/(11)'s residual, inf where infeasible."""
+    arg = (length[:, None] - a * np.cos(cand)) / b  # eq. (7) / (10), arccos argument
+    d2 = np.arccos(np.clip(arg, -1.0, 1.0))
+    feasible = (np.abs(arg) <= 1.0 + 1e-9) & (d2 >= lo2 - _TOL) & (d2 <= hi2 + _TOL)  # 1e-9: stretched leg
+    residual = np.abs(a * np.sin(cand) + b * np.sin(d2) - step[:, None])  # eq. (8) / (11)
+    return d2, np.where(feasible, residual, np.inf)
+
+
+def _pick(cand, d2, residual, lo2, hi2):
+    best = np.argmin(residual, axis=1)
+    rows = np.arange(len(best))
+    return cand[rows, best], np.clip(d2[rows, best], lo2, hi2), np.isfinite(residual[rows, best])
+
+
 def _leg_grid(length, step, grid, a, b, lo2, hi2):
     """Paper's grid search for one leg, batched: δ_i1 over every servo pulse, δ_i2 from eq. (7)/(10).
 
     length, step: (P,); grid: (G,) candidate δ_i1. Returns δ_i1, δ_i2 (P,) and a feasibility mask.
     """
-    arg = (length[:, None] - a * np.cos(grid)[None, :]) / b  # eq. (7) / (10), arccos argument
-    feasible = np.abs(arg) <= 1.0 + 1e-9  # float slack at the stretched leg
-    d2 = np.arccos(np.clip(arg, -1.0, 1.0))
-    feasible &= (d2 >= lo2 - _TOL) & (d2 <= hi2 + _TOL)
-    residual = np.abs(a * np.sin(grid)[None, :] + b * np.sin(d2) - step[:, None])  # eq. (8) / (11)
-    residual = np.where(feasible, residual, np.inf)
-    best = np.argmin(residual, axis=1)
-    rows = np.arange(len(length))
-    return grid[best], np.clip(d2[rows, best], lo2, hi2), feasible[rows, best]
+    cand = np.broadcast_to(grid, (len(length), len(grid)))
+    return _pick(cand, *_eq7(length, step, cand, a, b, lo2, hi2), lo2, hi2)
 
 
 def _leg_grid_bracketed(length, step, grid, a, b, lo2, hi2, d1_exact):
@@ -136,14 +144,7 @@ def _leg_grid_bracketed(length, step, grid, a, b, lo2, hi2, d1_exact):
     """
     hi = np.clip(np.searchsorted(grid, d1_exact), 1, len(grid) - 1)
     cand = np.stack([grid[hi - 1], grid[hi]], axis=1)  # (P, 2)
-    arg = (length[:, None] - a * np.cos(cand)) / b  # eq. (7) / (10)
-    feasible = np.abs(arg) <= 1.0 + 1e-9
-    d2 = np.arccos(np.clip(arg, -1.0, 1.0))
-    feasible &= (d2 >= lo2 - _TOL) & (d2 <= hi2 + _TOL)
-    residual = np.where(feasible, np.abs(a * np.sin(cand) + b * np.sin(d2) - step[:, None]), np.inf)  # eq. (8)
-    best = np.argmin(residual, axis=1)
-    rows = np.arange(len(length))
-    return cand[rows, best], np.clip(d2[rows, best], lo2, hi2), feasible[rows, best]
+    return _pick(cand, *_eq7(length, step, cand, a, b, lo2, hi2), lo2, hi2)
 
 
 def _leg_lattice(length, step, grid1, grid2, a, b, d1_exact, d2_exact, width=2):
