@@ -26,7 +26,7 @@ $(STAMP): requirements.txt $(wildcard watschel_*/setup.py watschel_*/package.xml
 	touch $@
 
 demo: install
-	$(PY) -m watschel_sim.demo
+	$(PY) -m watschel_bringup.demo
 
 test: install
 	$(PY) -m pytest tests $(PYTEST_ARGS)

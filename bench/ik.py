@@ -12,7 +12,8 @@ import time
 
 import numpy as np
 
-from watschel_ik import forward, inverse, leg_lengths, load_geometry, load_servos
+from watschel_core.config import load_geometry, load_servos
+from watschel_ik.kinematics import forward, inverse, leg_lengths
 
 
 def baseline_inverse(pose, g, n_grid=10_000):

@@ -13,6 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from mujoco import rollout
+
 from watschel_keyframes.gait import load_gait
 from watschel_sim.model import hinge_map, load_twin_config
 from watschel_sim.twin import Twin

@@ -11,6 +11,9 @@ from pathlib import Path
 
 import pytest
 
+# the emulated-chip fixtures (chip, bridge) for every test module
+pytest_plugins = ["conftest_firmware"]
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # Same isolation as `make test` when pytest is run directly.
@@ -20,13 +23,13 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 @pytest.fixture(scope="session")
 def geometry():
-    from watschel_ik import load_geometry
+    from watschel_core.config import load_geometry
     return load_geometry()
 
 
 @pytest.fixture(scope="session")
 def servos():
-    from watschel_ik import load_servos
+    from watschel_core.config import load_servos
     return load_servos()
 
 

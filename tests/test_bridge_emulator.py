@@ -10,10 +10,9 @@ import time
 
 import numpy as np
 import pytest
-from conftest_firmware import F_CPU, reference_pulses, wait_until_holding
 
-from conftest_firmware import bridge, chip  # noqa: F401  (fixtures)
-from watschel_ik.sequence import KeyframeSequence
+from conftest_firmware import F_CPU, reference_pulses, wait_until_holding
+from watschel_core.sequence import KeyframeSequence
 from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.bridge import NakError
 

@@ -7,12 +7,19 @@ import time
 
 import numpy as np
 import pytest
-from conftest_firmware import bridge, chip, reference_pulses, wait_until_holding  # noqa: F401
 
-from watschel_ik.sequence import KeyframeSequence
+from conftest_firmware import reference_pulses, wait_until_holding
+from watschel_core.sequence import KeyframeSequence
 from watschel_servo_bridge import protocol as P
-from watschel_servo_bridge.bridge import (Bridge, CapacityError, NakError, NoAnswerError, PortError,
-                                          SequenceRejected, to_wire)
+from watschel_servo_bridge.bridge import (
+    Bridge,
+    CapacityError,
+    NakError,
+    NoAnswerError,
+    PortError,
+    SequenceRejected,
+    to_wire,
+)
 
 
 def seq_of(geometry, n, step=0.1, seed=3):

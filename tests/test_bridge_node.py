@@ -8,11 +8,12 @@ import sys
 import time
 
 import numpy as np
-from conftest import spin_for
-from conftest_firmware import EmulatedChip, chip, reference_pulses  # noqa: F401
 
-from watschel_ik.ros import TOPIC, sequence_qos
-from watschel_ik.sequence import KeyframeSequence
+from conftest import spin_for
+from conftest_firmware import EmulatedChip, reference_pulses
+from watschel_core.names import TOPIC
+from watschel_core.ros import sequence_qos
+from watschel_core.sequence import KeyframeSequence
 
 
 def test_cli_against_the_chip(chip, servos):

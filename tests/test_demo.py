@@ -8,12 +8,13 @@ import time
 import imageio.v2 as imageio
 import numpy as np
 import pytest
-from conftest import ROOT, spin_for
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from watschel_keyframes.ros import TOPIC, sequence_qos
-from watschel_keyframes.sequence import KeyframeSequence
+from conftest import ROOT, spin_for
+from watschel_core.names import TOPIC
+from watschel_core.ros import sequence_qos
+from watschel_core.sequence import KeyframeSequence
 from watschel_sim.twin import Twin
 from watschel_sim.walk import PAPER_DISTANCE_M
 
@@ -21,7 +22,7 @@ from watschel_sim.walk import PAPER_DISTANCE_M
 def test_demo_runs_the_main_job_end_to_end(tmp_path):
     out = tmp_path / "demo"
     t0 = time.monotonic()
-    p = subprocess.run([sys.executable, "-m", "watschel_sim.demo", "--out", str(out), "--timeout", "90"],
+    p = subprocess.run([sys.executable, "-m", "watschel_bringup.demo", "--out", str(out), "--timeout", "90"],
                        capture_output=True, text=True, cwd=ROOT, timeout=170)
     wall = time.monotonic() - t0
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
@@ -48,7 +49,7 @@ def test_demo_runs_the_main_job_end_to_end(tmp_path):
 def test_demo_rejects_bad_arguments(tmp_path):
     for args, message in ((["--cycles", "-1"], "--cycles must be >= 0"), (["--rate", "0"], "--rate must be > 0"),
                           (["--profile", "fast"], "no profile 'fast'")):
-        p = subprocess.run([sys.executable, "-m", "watschel_sim.demo", "--out", str(tmp_path / "x")] + args,
+        p = subprocess.run([sys.executable, "-m", "watschel_bringup.demo", "--out", str(tmp_path / "x")] + args,
                            capture_output=True, text=True, cwd=ROOT, timeout=60)
         assert p.returncode == 2 and message in p.stderr, (args, p.stderr)
 

@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import pytest
+
 from conftest_firmware import FIRMWARE, ROOT, build_firmware
 
 

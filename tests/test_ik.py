@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from watschel_ik import UnreachableError, forward, grid_step, inverse
-from watschel_ik.config import ConfigError, load_geometry, load_servos
+from watschel_core.config import ConfigError, load_geometry, load_servos
+from watschel_ik.kinematics import UnreachableError, forward, grid_step, inverse
 
 QUARTER = math.pi / 4
 
@@ -218,7 +218,7 @@ def test_bracketed_grid_equals_exhaustive_grid(geometry, servos):
 def test_lattice_on_pulses_and_no_worse_than_rounding(geometry, servos):
     """method='lattice': every joint on an integer pulse, each foot at least as close to its target as
     rounding the closed-form solution to pulses would put it."""
-    from watschel_ik import leg_lengths
+    from watschel_ik.kinematics import leg_lengths
     g = geometry
     rng = np.random.default_rng(6)
     pose = forward(rng.uniform(g.lower + 0.01, g.upper - 0.01, size=(5000, 4)), g)

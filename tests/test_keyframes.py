@@ -4,8 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from watschel_ik import forward
-from watschel_keyframes import JOINT_NAMES, GaitError, KeyframeSequence, SequenceError, load_gait
+from watschel_core.names import JOINT_NAMES
+from watschel_core.sequence import KeyframeSequence, SequenceError
+from watschel_ik.kinematics import forward
+from watschel_keyframes import GaitError, load_gait
 
 Q0 = [-0.3, 0.3, -0.3, 0.3]
 Q1 = [-0.1, 0.5, -0.5, 0.1]

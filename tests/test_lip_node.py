@@ -8,9 +8,9 @@ from rcl_interfaces.srv import SetParameters
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import ROOT, spin_for
-from watschel_ik import POSE_NAMES
-from watschel_keyframes.ros import TASK_TOPIC, sequence_qos
-from watschel_keyframes.sequence import KeyframeSequence, trajectory_arrays
+from watschel_core.names import POSE_NAMES, TASK_TOPIC
+from watschel_core.ros import sequence_qos
+from watschel_core.sequence import KeyframeSequence, trajectory_arrays
 from watschel_lip.config import load_config
 
 PAPER = ROOT / "config/lip_paper.yaml"

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from watschel_ik import forward
-from watschel_lip import cli
+from watschel_ik.kinematics import forward
+from watschel_lip import report
 from watschel_lip.config import LipConfigError, from_parameters, load_config
 from watschel_lip.lip import plan, time_constant, walk_primitive
 from watschel_lip.mapping import MappingError, lean_for_offset, support_sides, to_task_keyframes
@@ -85,7 +85,7 @@ def test_plain_top_level_parameters_accepted():
 # --- CLI and Fig. 6 ----------------------------------------------------------------------------
 
 def test_footstep_table_has_paper_form():
-    table = cli.footstep_table(PAPER)
+    table = report.footstep_table(PAPER)
     lines = {line[:11].strip(): line[11:].split() for line in table.splitlines()[2:13]}
     assert list(lines) == ["n", "s_x", "s_y", "s_x*", "s_y*", "paper s_x*", "paper s_y*",
                            "p_x", "p_y", "p*_x", "p*_y"]

@@ -36,7 +36,7 @@ def ros_shell(ws, body):
 
 
 def test_every_package_is_valid_ament_python():
-    assert {"watschel_ik", "watschel_keyframes"} <= set(PACKAGES)
+    assert {"watschel_core", "watschel_ik", "watschel_keyframes", "watschel_studio", "watschel_bringup"} <= set(PACKAGES)
     for pkg in PACKAGES:
         d = ROOT / pkg
         xml = (d / "package.xml").read_text()
@@ -53,19 +53,21 @@ def test_colcon_install_found_by_ament_index(colcon_ws):
         r = sh(ros_shell(colcon_ws, lookup + pkg), cwd="/tmp")
         assert r.returncode == 0, r.stderr
         assert Path(r.stdout.strip()) == colcon_ws / "install" / pkg
-        exes = list((colcon_ws / "install" / pkg / "lib" / pkg).iterdir())
-        assert exes, f"{pkg} installs no executable"
+        if pkg != "watschel_core":  # the shared base is a library only
+            exes = list((colcon_ws / "install" / pkg / "lib" / pkg).iterdir())
+            assert exes, f"{pkg} installs no executable"
     # the installed copy, not the source tree, is what runs; config comes from its share directory
-    r = sh(ros_shell(colcon_ws, "python -c 'import watschel_ik as w; print(w.__file__); print(w.config_dir())'"),
+    r = sh(ros_shell(colcon_ws, "python -c 'import watschel_core as w; print(w.__file__); print(w.config_dir())'"),
            cwd="/tmp")
     file, cfg = r.stdout.split()
     assert file.startswith(str(colcon_ws / "install")), r.stdout + r.stderr
-    assert cfg == str(colcon_ws / "install/watschel_ik/share/watschel_ik/config")
+    assert cfg == str(colcon_ws / "install/watschel_core/share/watschel_core/config")
 
 
 def executables(ws):
     for pkg in PACKAGES:
-        for exe in sorted((ws / "install" / pkg / "lib" / pkg).iterdir()):
+        lib = ws / "install" / pkg / "lib" / pkg
+        for exe in sorted(lib.iterdir()) if lib.is_dir() else ():
             yield pkg, exe
 
 
@@ -106,9 +108,9 @@ def test_pip_install_into_fresh_venv(tmp_path):
     r = subprocess.run([str(venv / "bin" / "watschel-ik"), "--hip-z", "0.083", "--alpha", "0.3", "--stepp-diff",
                         "0.005", "0.005"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "right_hip_joint" in r.stdout, r.stderr
-    code = ("import watschel_ik, watschel_keyframes as k; print(watschel_ik.__file__); print(watschel_ik.config_dir());"
+    code = ("import watschel_core, watschel_keyframes as k; print(watschel_core.__file__); print(watschel_core.config_dir());"
             "print(len(k.load_gait('paper').joint_sequence('real')))")
     r = subprocess.run([str(py), "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     file, cfg, n = r.stdout.split()
-    assert file.startswith(str(venv)) and cfg == str(venv / "share/watschel_ik/config") and int(n) > 8
+    assert file.startswith(str(venv)) and cfg == str(venv / "share/watschel_core/config") and int(n) > 8

@@ -8,10 +8,12 @@ import pytest
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import ROOT, spin_for
-from watschel_ik import POSE_NAMES, inverse
-from watschel_ik.ros import TASK_TOPIC, TOPIC, sequence_qos
-from watschel_keyframes import KeyframeSequence, load_gait
-from watschel_keyframes.sequence import trajectory_msg
+from watschel_core.messages import trajectory_msg
+from watschel_core.names import POSE_NAMES, TASK_TOPIC, TOPIC
+from watschel_core.ros import sequence_qos
+from watschel_core.sequence import KeyframeSequence
+from watschel_ik.kinematics import inverse
+from watschel_keyframes import load_gait
 
 
 def subscribe(node, topic=TOPIC):
@@ -93,7 +95,7 @@ def test_script_api_example(ros_node):
 
 
 def test_script_api_rejects_invalid_sequence():
-    from watschel_keyframes import SequenceError
+    from watschel_core.sequence import SequenceError
     from watschel_keyframes.ros import publish_sequence
     with pytest.raises(SequenceError, match="right_hip_joint"):
         publish_sequence(KeyframeSequence([1.0], [[0.5, 0, 0, 0]]), timeout=0.1)

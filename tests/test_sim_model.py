@@ -4,8 +4,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from watschel_ik import load_geometry
-from watschel_keyframes.sequence import KeyframeSequence
+
+from watschel_core.config import load_geometry
+from watschel_core.sequence import KeyframeSequence
 from watschel_sim.description import load_feet
 from watschel_sim.model import FREE_JOINT, build_model, build_spec, hinge_map
 from watschel_sim.twin import Twin
@@ -153,7 +154,8 @@ def test_invalid_sequence_is_rejected_before_playing():
 
 def test_twin_yaml_rejections_name_the_key(tmp_path):
     import yaml
-    from watschel_ik import ConfigError
+
+    from watschel_core.config import ConfigError
     from watschel_sim.model import load_twin_config, twin_config_path
 
     base = yaml.safe_load(twin_config_path().read_text())

@@ -8,9 +8,11 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import spin_for
-from watschel_ik import load_geometry
-from watschel_keyframes.ros import TOPIC, sequence_qos
-from watschel_keyframes.sequence import KeyframeSequence, trajectory_msg
+from watschel_core.config import load_geometry
+from watschel_core.messages import trajectory_msg
+from watschel_core.names import TOPIC
+from watschel_core.ros import sequence_qos
+from watschel_core.sequence import KeyframeSequence
 from watschel_sim.model import standing_joints
 
 TOLERANCE = 0.05  # rad: servo lag (kp = 3 N m/rad, ~0.02 rad) plus load and contact compliance

@@ -5,6 +5,7 @@ import sys
 
 import imageio.v2 as imageio
 import imageio_ffmpeg
+
 from conftest import ROOT
 
 CLI = [sys.executable, "-m", "watschel_sim.cli", "render"]

@@ -20,12 +20,11 @@ import pytest
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import spin_for
-
-from watschel_ik import inverse
-from watschel_ik.kinematics import UnreachableError
+from watschel_core.names import TOPIC
+from watschel_core.ros import sequence_qos
+from watschel_core.sequence import KeyframeSequence
+from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import load_gait
-from watschel_keyframes.ros import TOPIC, sequence_qos
-from watschel_keyframes.sequence import KeyframeSequence
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "tests" / "artifacts"
@@ -45,7 +44,7 @@ def studio(tmp_path):
     shutil.copy(ROOT / "config" / "gaits" / "paper.yaml", gait)
     log = tmp_path / "studio.log"
     with open(log, "w") as fh:
-        proc = subprocess.Popen([sys.executable, "-m", "watschel_sim.studio.cli", "--gait", str(gait),
+        proc = subprocess.Popen([sys.executable, "-m", "watschel_studio.cli", "--gait", str(gait),
                                  "--port", str(free_port()), "--no-browser"], stdout=fh, stderr=subprocess.STDOUT,
                                 cwd=ROOT)
         try:

@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def studio(*args):
-    return subprocess.run([sys.executable, "-m", "watschel_sim.studio.cli", "--no-browser", *args],
+    return subprocess.run([sys.executable, "-m", "watschel_studio.cli", "--no-browser", *args],
                           capture_output=True, text=True, timeout=60, cwd=ROOT)
 
 

@@ -6,10 +6,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from watschel_ik import forward, inverse
+from watschel_ik.kinematics import forward, inverse
 from watschel_keyframes.gait import load_gait
-from watschel_sim.studio.model import (SECTIONS, GaitDocument, PoseState, RobotBody, StudioError,
-                                             matrix_to_quat, pose_ranges, quat_to_matrix, rot_x)
+from watschel_studio.model import (
+    SECTIONS,
+    GaitDocument,
+    PoseState,
+    RobotBody,
+    StudioError,
+    matrix_to_quat,
+    pose_ranges,
+    quat_to_matrix,
+    rot_x,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config" / "gaits" / "paper.yaml"

@@ -8,10 +8,11 @@ import pytest
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import spin_for
-from watschel_keyframes.ros import TOPIC, sequence_qos
-from watschel_keyframes.sequence import KeyframeSequence
-from watschel_sim.studio.app import TOPIC_DEFAULT, Studio
-from watschel_sim.studio.model import GaitDocument, StudioError
+from watschel_core.names import TOPIC
+from watschel_core.ros import sequence_qos
+from watschel_core.sequence import KeyframeSequence
+from watschel_studio.app import TOPIC_DEFAULT, Studio
+from watschel_studio.model import GaitDocument, StudioError
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -6,7 +6,9 @@ import pytest
 import yaml
 import yourdfpy
 from stl import mesh as stl_mesh
-from watschel_ik import ConfigError, forward, load_geometry
+
+from watschel_core.config import ConfigError, load_geometry
+from watschel_ik.kinematics import forward
 from watschel_sim import description as D
 from watschel_sim.model import write_mjcf
 

@@ -8,11 +8,18 @@ import sys
 import imageio.v2 as imageio
 import numpy as np
 import pytest
-from conftest import ROOT
 
+from conftest import ROOT
 from watschel_keyframes.gait import load_gait
-from watschel_sim.walk import (EPISODE_S, PAPER_DISTANCE_M, Perturbation, chunked_sequences, cycle_duration,
-                               play_gait, walk)
+from watschel_sim.walk import (
+    EPISODE_S,
+    PAPER_DISTANCE_M,
+    Perturbation,
+    chunked_sequences,
+    cycle_duration,
+    play_gait,
+    walk,
+)
 
 CLI = [sys.executable, "-m", "watschel_sim.cli"]
 

@@ -6,13 +6,21 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
-from watschel_ik.config import load_geometry
+from conftest import ROOT
+from watschel_core.config import load_geometry
 from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import load_gait
-from watschel_sim.tune import (NO_CHANGE, TuneSettings, reachable_joint_poses, scaled_keyframes, tune, tuned_gait_yaml,
-                               tuned_keys, write_tuned_gait)
+from watschel_sim.tune import (
+    NO_CHANGE,
+    TuneSettings,
+    reachable_joint_poses,
+    scaled_keyframes,
+    tune,
+    tuned_gait_yaml,
+    tuned_keys,
+    write_tuned_gait,
+)
 from watschel_sim.walk import EPISODE_S, Perturbation, walk
 
 CLI = [sys.executable, "-m", "watschel_sim.cli"]

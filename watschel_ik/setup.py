@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import setup
 
 package_name = "watschel_ik"
@@ -11,12 +9,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        # The one geometry and servo calibration file, installed for colcon/pip users.
-        # every config file (geometry, calibration, node parameters) lives in one share directory
-        ("share/" + package_name + "/config", sorted(glob("../config/*.yaml"))),
-        ("share/" + package_name + "/config/gaits", sorted(glob("../config/gaits/*.yaml"))),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml"],
+    install_requires=["setuptools", "numpy", "watschel_core"],
     zip_safe=True,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",

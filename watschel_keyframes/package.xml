@@ -7,6 +7,7 @@
   <maintainer email="dev@watschel.invalid">Watschel developers</maintainer>
   <license>MIT</license>
 
+  <exec_depend>watschel_core</exec_depend>
   <exec_depend>watschel_ik</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

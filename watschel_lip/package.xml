@@ -7,6 +7,9 @@
   <maintainer email="dev@watschel.invalid">Watschel developers</maintainer>
   <license>MIT</license>
 
+  <exec_depend>watschel_core</exec_depend>
+  <exec_depend>watschel_ik</exec_depend>
+  <exec_depend>watschel_keyframes</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -14,8 +17,6 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>watschel_ik</exec_depend>
-  <exec_depend>watschel_keyframes</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

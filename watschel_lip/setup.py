@@ -14,7 +14,8 @@ setup(
         # The LIP parameter files (ROS 2 parameter files for lip_node --params-file).
         ("share/" + package_name + "/config", sorted(glob("../config/lip_*.yaml"))),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml", "matplotlib", "tqdm"],
+    install_requires=["setuptools", "numpy", "pyyaml", "matplotlib",
+                      "tqdm", "watschel_core", "watschel_ik", "watschel_keyframes"],
     zip_safe=True,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",

@@ -7,11 +7,11 @@
   <maintainer email="dev@watschel.invalid">Watschel developers</maintainer>
   <license>MIT</license>
 
+  <exec_depend>watschel_core</exec_depend>
+  <exec_depend>watschel_keyframes</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>watschel_ik</exec_depend>
-  <exec_depend>watschel_keyframes</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-serial</exec_depend>
 

@@ -9,9 +9,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["../config/servo_bridge.yaml"]),
     ],
-    install_requires=["setuptools", "numpy", "pyserial"],
+    install_requires=["setuptools", "numpy", "pyserial", "watschel_core", "watschel_keyframes"],
     zip_safe=True,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",

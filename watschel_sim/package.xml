@@ -7,15 +7,16 @@
   <maintainer email="dev@watschel.invalid">Watschel developers</maintainer>
   <license>MIT</license>
 
+  <exec_depend>watschel_core</exec_depend>
+  <exec_depend>watschel_ik</exec_depend>
+  <exec_depend>watschel_keyframes</exec_depend>
+  <exec_depend>watschel_lip</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>watschel_lip</exec_depend>
-  <exec_depend>watschel_ik</exec_depend>
-  <exec_depend>watschel_keyframes</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -7,7 +7,7 @@ package_name = "watschel_sim"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name, package_name + ".studio"],
+    packages=[package_name],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -17,8 +17,8 @@ setup(
                                                    + glob("../urdf/*.yaml"))),
         ("share/" + package_name + "/urdf/meshes", sorted(glob("../urdf/meshes/*.stl"))),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml", "mujoco==4.0.1", "numpy-stl", "imageio", "imageio-ffmpeg",
-                      "matplotlib", "tqdm", "viser", "ruamel.yaml", "yourdfpy"],
+    install_requires=["setuptools", "numpy", "pyyaml", "mujoco==4.0.1", "numpy-stl", "imageio",
+                      "imageio-ffmpeg", "matplotlib", "tqdm", "watschel_core", "watschel_ik", "watschel_keyframes", "watschel_lip"],
     zip_safe=False,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",
@@ -30,8 +30,6 @@ setup(
         "console_scripts": [
             "watschel-sim = watschel_sim.cli:main",
             "twin_node = watschel_sim.twin_node:main",
-            "watschel-studio = watschel_sim.studio.cli:main",
-            "watschel-demo = watschel_sim.demo:main",
         ],
     },
 )

@@ -9,7 +9,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "watschel_servo_bridge"))
 sys.path.insert(0, str(ROOT / "watschel_ik"))
-from watschel_ik.config import load_geometry  # noqa: E402
+from watschel_core.config import load_geometry  # noqa: E402
 from watschel_servo_bridge import protocol as P  # noqa: E402
 
 

@@ -14,7 +14,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "watschel_ik"))
-from watschel_ik.config import JOINT_NAMES, load_geometry, load_servos  # noqa: E402
+from watschel_core.config import load_geometry, load_servos  # noqa: E402
+from watschel_core.names import JOINT_NAMES  # noqa: E402
 
 OUT = ROOT / "firmware" / "gen" / "ws_config.h"
 MIN_KEYFRAMES = 100   # what the firmware must store

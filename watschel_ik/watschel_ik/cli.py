@@ -13,8 +13,10 @@ import sys
 
 import numpy as np
 
-from .config import JOINT_NAMES, load_geometry, load_servos
-from .kinematics import POSE_NAMES, forward, inverse
+from watschel_core.config import load_geometry, load_servos
+from watschel_core.names import JOINT_NAMES, POSE_NAMES
+
+from .kinematics import forward, inverse
 
 
 class _Parser(argparse.ArgumentParser):

@@ -10,11 +10,13 @@ import sys
 import numpy as np
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
-from .ros import TASK_TOPIC, TOPIC, run_node, sequence_qos
-from .sequence import KeyframeSequence, trajectory_arrays
 
-from .config import load_geometry, load_servos
-from .kinematics import POSE_NAMES, inverse
+from watschel_core.config import load_geometry, load_servos
+from watschel_core.names import POSE_NAMES, TASK_TOPIC, TOPIC
+from watschel_core.ros import run_node, sequence_qos
+from watschel_core.sequence import KeyframeSequence, trajectory_arrays
+
+from .kinematics import inverse
 
 
 def task_to_joint(msg, geometry, servos, method="grid") -> KeyframeSequence:

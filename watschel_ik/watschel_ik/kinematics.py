@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import Geometry, ServoCalibration, load_geometry, load_servos
+from watschel_core.config import Geometry, ServoCalibration, load_geometry, load_servos
+from watschel_core.names import LEG_NAMES, POSE_NAMES
 
-POSE_NAMES = ("hip_z", "alpha", "stepp_diff_1", "stepp_diff_2")
-LEG_NAMES = ("right", "left")
 _TOL = 1e-12  # rad / m, numerical slack on limit checks
 
 

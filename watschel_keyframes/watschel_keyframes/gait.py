@@ -7,10 +7,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from watschel_ik.config import ConfigError, Geometry, ServoCalibration, config_dir, load_geometry, read_yaml
-from watschel_ik.kinematics import POSE_NAMES, UnreachableError, inverse
 
-from .sequence import KeyframeSequence
+from watschel_core.config import ConfigError, Geometry, ServoCalibration, config_dir, load_geometry, read_yaml
+from watschel_core.names import POSE_NAMES
+from watschel_core.sequence import KeyframeSequence
+from watschel_ik.kinematics import UnreachableError, inverse
 
 
 class GaitError(ConfigError):

@@ -9,8 +9,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory
 
+from watschel_core.names import TOPIC
+from watschel_core.ros import run_node, sequence_qos
+
 from .gait import load_gait
-from .ros import TOPIC, run_node, sequence_qos
 
 
 class KeyframePublisher(Node):

@@ -1,4 +1,4 @@
-"""ROS 2 layer of the keyframe contract: topic names, QoS, and a script API.
+"""The script API: publish a sequence from a script, or wait for one (rclpy).
 
     from watschel_keyframes import load_gait
     from watschel_keyframes.ros import publish_sequence
@@ -10,11 +10,12 @@ import time
 
 import rclpy
 from trajectory_msgs.msg import JointTrajectory
-from watschel_ik.ros import TASK_TOPIC, TOPIC, run_node, sequence_qos, spin_until
 
-from .sequence import KeyframeSequence
+from watschel_core.names import TOPIC
+from watschel_core.ros import sequence_qos, spin_until
+from watschel_core.sequence import KeyframeSequence
 
-__all__ = ["TASK_TOPIC", "TOPIC", "publish_sequence", "receive_sequence", "run_node", "sequence_qos", "spin_until"]
+__all__ = ["publish_sequence", "receive_sequence"]
 
 
 def publish_sequence(seq: KeyframeSequence, topic: str = TOPIC, wait_for_subscribers: int = 1,

@@ -2,9 +2,9 @@
 from __future__ import annotations
 
 import numpy as np
-from watschel_ik.config import ServoCalibration, load_servos
 
-from .sequence import KeyframeSequence
+from watschel_core.config import ServoCalibration, load_servos
+from watschel_core.sequence import KeyframeSequence
 
 
 def keyframe_table(seq: KeyframeSequence, servos: ServoCalibration | None = None) -> str:

@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-from watschel_ik.config import ConfigError, config_dir, read_yaml
+from watschel_core.config import ConfigError, config_dir, read_yaml
 
 from . import lip
 

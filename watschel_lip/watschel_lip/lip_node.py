@@ -25,12 +25,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from trajectory_msgs.msg import JointTrajectory
 
-from watschel_ik.config import load_geometry, load_servos
-from watschel_keyframes.ros import TASK_TOPIC, run_node, sequence_qos
-from watschel_keyframes.sequence import split_seconds, trajectory_msg
+from watschel_core.config import load_geometry, load_servos
+from watschel_core.messages import split_seconds, trajectory_msg
+from watschel_core.names import TASK_TOPIC
+from watschel_core.ros import run_node, sequence_qos
 
-from .config import (PARAMETERS, LipConfig, LipConfigError, default_config, from_parameters,
-                     load_config)
+from .config import PARAMETERS, LipConfig, LipConfigError, default_config, from_parameters, load_config
 from .mapping import MappingError, TaskKeyframes
 
 FOOTSTEPS_TOPIC = "footsteps"

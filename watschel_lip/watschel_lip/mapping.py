@@ -27,8 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from watschel_ik.config import Geometry, load_geometry
-from watschel_ik.kinematics import POSE_NAMES, UnreachableError, inverse
+from watschel_core.config import Geometry, load_geometry
+from watschel_core.names import POSE_NAMES
+from watschel_ik.kinematics import UnreachableError, inverse
 
 from .lip import G, LipPlan
 
@@ -64,7 +65,7 @@ class TaskKeyframes:
 
     def joint_sequence(self):
         """The IK's joint-space watschel_keyframes KeyframeSequence of these keyframes."""
-        from watschel_keyframes.sequence import KeyframeSequence
+        from watschel_core.sequence import KeyframeSequence
 
         return KeyframeSequence(self.times, self.joints)
 

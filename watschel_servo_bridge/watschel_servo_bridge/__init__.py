@@ -1,6 +1,16 @@
 """Watschel servo bridge: the keyframe sequence over a framed serial protocol to the ATmega328P firmware."""
-from .bridge import (Bridge, BridgeError, CapacityError, NakError, NoAnswerError, PlayAck, PortError,
-                     SequenceRejected, WireSequence, to_wire)
+from .bridge import (
+                     Bridge,
+                     BridgeError,
+                     CapacityError,
+                     NakError,
+                     NoAnswerError,
+                     PlayAck,
+                     PortError,
+                     SequenceRejected,
+                     WireSequence,
+                     to_wire,
+)
 
 __all__ = ["Bridge", "BridgeError", "CapacityError", "NakError", "NoAnswerError", "PlayAck", "PortError",
            "SequenceRejected", "WireSequence", "to_wire"]

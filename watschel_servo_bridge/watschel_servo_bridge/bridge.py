@@ -67,7 +67,7 @@ class PlayAck:
 def to_wire(seq, calibration=None, info: P.Info | None = None) -> WireSequence:
     """KeyframeSequence -> WireSequence; SequenceRejected/CapacityError name the keyframe and joint."""
     if calibration is None:
-        from watschel_ik.config import load_servos
+        from watschel_core.config import load_servos
         calibration = load_servos()
     times = np.asarray(seq.times, dtype=float)
     n = len(times)
@@ -182,7 +182,7 @@ class Bridge:
 
     def _calibration(self):
         if self.calibration is None:
-            from watschel_ik.config import load_servos
+            from watschel_core.config import load_servos
             self.calibration = load_servos()
         return self.calibration
 

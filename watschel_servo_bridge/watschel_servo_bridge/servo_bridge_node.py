@@ -19,9 +19,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
-from watschel_ik.config import load_geometry, load_servos
-from watschel_ik.ros import TOPIC, run_node, sequence_qos
-from watschel_ik.sequence import KeyframeSequence, SequenceError
+
+from watschel_core.config import load_geometry, load_servos
+from watschel_core.names import TOPIC
+from watschel_core.ros import run_node, sequence_qos
+from watschel_core.sequence import KeyframeSequence, SequenceError
 
 from . import protocol as P
 from .bridge import Bridge, BridgeError, NakError, to_wire

@@ -39,8 +39,8 @@ def cmd_render(args) -> int:
     from .render import select_gl
 
     backend = select_gl()
-    from .twin import Run, Twin
     from .render import write_video
+    from .twin import Run, Twin
 
     for name in ("stand", "settle"):
         if getattr(args, name) < 0:

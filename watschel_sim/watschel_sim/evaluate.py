@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from watschel_lip import lip
 
 A_WEIGHT, B_WEIGHT = 1.0, 1.0  # the paper's a = b = 1 (II-C)
@@ -94,7 +95,7 @@ def lip_reference(result, delay: float = 0.0) -> LipReference | None:
 
 
 def _geometry():
-    from watschel_ik.config import load_geometry
+    from watschel_core.config import load_geometry
 
     return load_geometry()
 

@@ -17,11 +17,12 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from watschel_ik.config import ConfigError, Geometry, get, load_geometry, read_yaml
-from watschel_ik.kinematics import POSE_NAMES, inverse
 
-from .description import (FootDesign, Feet, SIDES, URDF_NAME, description_dir, foot_inertial, load_feet,
-                          load_parts)
+from watschel_core.config import ConfigError, Geometry, get, load_geometry, read_yaml
+from watschel_core.names import POSE_NAMES
+from watschel_ik.kinematics import inverse
+
+from .description import SIDES, URDF_NAME, Feet, FootDesign, description_dir, foot_inertial, load_feet, load_parts
 
 TWIN_CONFIG = Path(__file__).resolve().parent.parent / "config" / "twin.yaml"
 ROBOT_XML = "watschel.xml"

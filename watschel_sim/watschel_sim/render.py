@@ -27,20 +27,28 @@ def gl_works(backend: str) -> bool:
         return False
 
 
+def available_gl() -> str:
+    """The offscreen backend a new process can use (egl, else osmesa), probed in subprocesses; $MUJOCO_GL wins."""
+    if os.environ.get("MUJOCO_GL"):
+        return os.environ["MUJOCO_GL"]
+    for backend in ("egl", "osmesa"):
+        if gl_works(backend):
+            return backend
+    raise RuntimeError("no offscreen OpenGL: neither EGL nor OSMesa works "
+                       "(Debian: apt-get install libegl1 libgl1-mesa-dri, or libosmesa6)")
+
+
 def select_gl() -> str:
     """Set MUJOCO_GL (egl, falling back to osmesa) unless the user chose one; returns the backend."""
     if os.environ.get("MUJOCO_GL"):
         return os.environ["MUJOCO_GL"]
     if "mujoco" in sys.modules:
         raise RuntimeError("select_gl() must run before mujoco is imported")
-    for backend in ("egl", "osmesa"):
-        if gl_works(backend):
-            os.environ["MUJOCO_GL"] = backend
-            if backend == "osmesa":
-                os.environ["PYOPENGL_PLATFORM"] = "osmesa"
-            return backend
-    raise RuntimeError("no offscreen OpenGL: neither EGL nor OSMesa works "
-                       "(Debian: apt-get install libegl1 libgl1-mesa-dri, or libosmesa6)")
+    backend = available_gl()
+    os.environ["MUJOCO_GL"] = backend
+    if backend == "osmesa":
+        os.environ["PYOPENGL_PLATFORM"] = "osmesa"
+    return backend
 
 
 def qpos_of(twin, run, k: int) -> np.ndarray:

@@ -175,7 +175,8 @@ def pool_context():
 
 def tune(settings: TuneSettings, progress: bool = True) -> dict:
     from tqdm import tqdm
-    from watschel_ik.config import load_geometry
+
+    from watschel_core.config import load_geometry
     from watschel_keyframes.gait import gait_path, load_gait
 
     s = settings.validate()

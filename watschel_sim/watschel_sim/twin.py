@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 from mujoco import rollout
-from watschel_ik.config import Geometry, load_geometry
+
+from watschel_core.config import Geometry, load_geometry
 
 from .model import TwinConfig, build_spec, hinge_map, load_twin_config, stand_qpos, standing_joints
 

@@ -33,8 +33,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
-from watschel_keyframes.ros import TOPIC, sequence_qos
-from watschel_keyframes.sequence import KeyframeSequence, split_seconds
+
+from watschel_core.messages import split_seconds
+from watschel_core.names import TOPIC
+from watschel_core.ros import sequence_qos
+from watschel_core.sequence import KeyframeSequence
 
 from .twin import Twin
 

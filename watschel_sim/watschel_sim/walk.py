@@ -21,8 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import Gait, gait_path, load_gait
-from watschel_keyframes.sequence import KeyframeSequence
 
 from .twin import Run, Twin
 

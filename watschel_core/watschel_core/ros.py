@@ -1,6 +1,7 @@
-"""ROS 2 side of the keyframe contract shared by every node: topic names, QoS, node main loop.
+"""ROS 2 helpers every node shares: the sequence QoS, spinning with a deadline, the node main loop.
 
-rclpy is imported here and in the *_node modules only; the rest of watschel_ik is a pure library.
+rclpy is imported here and in the *_node modules only; every other module is a pure library.
+Topic names live in watschel_core.names (no rclpy), message conversion in watschel_core.messages.
 """
 from __future__ import annotations
 
@@ -8,10 +9,9 @@ import signal
 import time
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-TOPIC = "keyframe_sequence"            # joint space: [right_hip, right_knee, left_hip, left_knee] (rad)
-TASK_TOPIC = "task_keyframe_sequence"  # task space: [hip_z, alpha, stepp_diff_1, stepp_diff_2] (m, rad, m, m)
+from rclpy.signals import SignalHandlerOptions
 
 
 def sequence_qos() -> QoSProfile:
@@ -39,9 +39,6 @@ def run_node(node_factory, args=None, poll: float = 0.1) -> int:
     DDS participant could hang the process. A Python handler turns SIGTERM into KeyboardInterrupt, and
     spinning in `poll`-second slices lets it run within that time.
     """
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
-
     signal.signal(signal.SIGTERM, _terminate)
     node = None
     try:

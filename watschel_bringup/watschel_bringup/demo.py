@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import signal
@@ -18,9 +17,15 @@ import subprocess
 import sys
 import time
 
+from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
-from watschel_keyframes.sequence import KeyframeSequence
+from watschel_keyframes.ros import receive_sequence
 from watschel_keyframes.table import keyframe_table
+from watschel_lip.report import footstep_table
+from watschel_sim.render import available_gl
+from watschel_sim.walk import headline
+
+from .ros import receive_report
 
 
 def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
@@ -31,35 +36,6 @@ def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(5)
-
-
-def receive_report(timeout: float, procs=()) -> dict | None:
-    """Wait for the twin's walk_report (std_msgs/String JSON, latched); None on timeout or a dead process."""
-    import rclpy
-    from rclpy.node import Node
-    from std_msgs.msg import String
-
-    from watschel_keyframes.ros import sequence_qos
-
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    got = []
-    try:
-        node = Node("watschel_demo_report", context=ctx)
-        node.create_subscription(String, "walk_report", lambda m: got.append(m.data), sequence_qos())
-        from rclpy.executors import SingleThreadedExecutor
-
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        end = time.monotonic() + timeout
-        while not got and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.1)
-            if any(p.poll() is not None for p in procs):
-                break
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
-    return json.loads(got[0]) if got else None
 
 
 def main(argv=None) -> int:
@@ -87,8 +63,6 @@ def main(argv=None) -> int:
         return 2
 
     # 1. The reference: 3D-LIP with modified foot placement.
-    from watschel_lip.cli import footstep_table
-
     print("== 1. 3D-LIP walking pattern with modified foot placement (reference)")
     print(footstep_table(None))
 
@@ -102,9 +76,7 @@ def main(argv=None) -> int:
     env = dict(os.environ)
     if video:
         try:
-            from watschel_sim.render import select_gl
-
-            env["MUJOCO_GL"] = select_gl()  # the twin process renders offscreen with it
+            env["MUJOCO_GL"] = available_gl()  # the twin process renders offscreen with it
             if env["MUJOCO_GL"] == "osmesa":
                 env["PYOPENGL_PLATFORM"] = "osmesa"
         except RuntimeError as e:
@@ -124,8 +96,6 @@ def main(argv=None) -> int:
                             "-p", f"gait:={gait.source}", "-p", f"profile:={a.profile}", "-p", f"cycles:={cycles}"],
                            env=env)
     try:
-        from watschel_keyframes.ros import receive_sequence
-
         msg = receive_sequence(timeout=30.0, node_name="watschel_demo")
         if msg is None:
             print("error: no keyframe_sequence received within 30 s", file=sys.stderr)
@@ -147,8 +117,6 @@ def main(argv=None) -> int:
         print(f"error: no walk_report from twin_node within {a.timeout} s (exit code {twin.returncode})",
               file=sys.stderr)
         return 1
-    from watschel_sim.walk import headline
-
     print(headline(report))
     print(f"report: {report['report_dir']} ({', '.join(sorted(report['files'].values()))})")
     print(f"demo finished in {time.monotonic() - t_start:.1f} s")

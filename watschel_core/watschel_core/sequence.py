@@ -1,8 +1,5 @@
 """The joint-space keyframe sequence: the contract every Watschel consumer shares.
 
-It lives in watschel_ik, the base package, so that ik_node can use it without a package cycle;
-watschel_keyframes re-exports it (watschel_keyframes.sequence).
-
 A sequence is N keyframes, each a time (s, strictly increasing, >= 0) and joint angles (rad) in
 JOINT_NAMES order [δ11, δ12, δ21, δ22]. Playback semantics (docs/sequence.md), shared with the
 twin and the firmware: from the pose held at start to keyframe 0 over [0, t0], then linear from
@@ -14,7 +11,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from .config import JOINT_NAMES, Geometry, load_geometry
+
+from .config import Geometry, load_geometry
+from .names import JOINT_NAMES
 
 LIMIT_TOL = 1e-9  # rad, slack on joint-limit checks (float round trips)
 
@@ -110,8 +109,9 @@ class KeyframeSequence:
             return np.broadcast_to(pos[0], t.shape + (4,)).copy()
         return np.stack([np.interp(t, times, pos[:, j]) for j in range(4)], axis=-1)
 
-    # --- trajectory_msgs/JointTrajectory (imported lazily: the library needs no ROS) ---
+    # --- trajectory_msgs/JointTrajectory (watschel_core.messages, imported lazily: the library needs no ROS) ---
     def to_msg(self, frame_id: str = ""):
+        from .messages import trajectory_msg
         return trajectory_msg(self.times, self.positions, JOINT_NAMES, frame_id)
 
     @classmethod
@@ -119,27 +119,6 @@ class KeyframeSequence:
         """Build from a JointTrajectory (joints in any order). Raises SequenceError on malformed messages."""
         names, times, rows = trajectory_arrays(msg)
         return cls(times, rows, joint_names=names)
-
-
-def split_seconds(t: float) -> tuple[int, int]:
-    """(sec, nanosec) of a time in seconds, rounded to the nanosecond: the fields of ROS Time/Duration."""
-    ns = int(round(float(t) * 1e9))
-    return ns // 10**9, ns % 10**9
-
-
-def trajectory_msg(times, rows, names, frame_id: str = ""):
-    """A JointTrajectory with one point per keyframe: positions = rows[k], time_from_start = times[k]."""
-    from builtin_interfaces.msg import Duration
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-    msg = JointTrajectory()
-    msg.header.frame_id = frame_id
-    msg.joint_names = list(names)
-    for t, q in zip(times, rows):
-        sec, nanosec = split_seconds(t)
-        msg.points.append(JointTrajectoryPoint(
-            positions=[float(v) for v in q], time_from_start=Duration(sec=sec, nanosec=nanosec)))
-    return msg
 
 
 def trajectory_arrays(msg) -> tuple[list, np.ndarray, np.ndarray]:

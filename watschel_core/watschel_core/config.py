@@ -7,15 +7,15 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-JOINT_NAMES = ("right_hip_joint", "right_knee_joint", "left_hip_joint", "left_knee_joint")
-"""Joint order everywhere: [δ11, δ12, δ21, δ22] (index 1 right, 2 left; j=1 upper, j=2 lower)."""
+from .names import JOINT_NAMES
+from .numbers import number
+from .share import find_share
 
 GEOMETRY_FILE = "watschel.yaml"
 SERVOS_FILE = "servos.yaml"
@@ -26,27 +26,12 @@ class ConfigError(ValueError):
 
 
 def config_dir() -> Path:
-    """Directory holding watschel.yaml and servos.yaml.
+    """Directory holding watschel.yaml and servos.yaml (installed by watschel_core).
 
     Order: $WATSCHEL_CONFIG_DIR, the repository's config/ (editable installs), the installed
-    share directory (colcon: share/watschel_ik/config, pip: <prefix>/share/watschel_ik/config).
+    share directory (colcon: share/watschel_core/config, pip: <prefix>/share/watschel_core/config).
     """
-    env = os.environ.get("WATSCHEL_CONFIG_DIR")
-    candidates = [Path(env)] if env else []
-    candidates.append(Path(__file__).resolve().parents[2] / "config")
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        candidates.append(Path(get_package_share_directory("watschel_ik")) / "config")
-    except Exception:  # not in an ament index: fine for pip installs
-        pass
-    candidates.append(Path(sys.prefix) / "share" / "watschel_ik" / "config")
-    for c in candidates:
-        if (c / GEOMETRY_FILE).is_file():
-            return c
-    raise ConfigError(
-        "cannot find config/watschel.yaml; looked in: " + ", ".join(str(c) for c in candidates)
-        + " (set WATSCHEL_CONFIG_DIR)")
+    return find_share("config", "watschel_core", GEOMETRY_FILE, env="WATSCHEL_CONFIG_DIR", error=ConfigError)
 
 
 def read_yaml(path: str | os.PathLike) -> dict:
@@ -72,17 +57,9 @@ def get(data: dict, key: str, path, kind=float, positive=False):
         if not isinstance(node, dict) or part not in node:
             raise ConfigError(f"{path}: missing key '{key}'")
         node = node[part]
-    if kind is float:
-        if isinstance(node, bool) or not isinstance(node, (int, float)) or not math.isfinite(node):
-            raise ConfigError(f"{path}: '{key}' must be a finite number, got {node!r}")
-        node = float(node)
-        if positive and node <= 0:
-            raise ConfigError(f"{path}: '{key}' must be > 0, got {node}")
-    elif kind is int:
-        if isinstance(node, bool) or not isinstance(node, int):
-            raise ConfigError(f"{path}: '{key}' must be an integer, got {node!r}")
-        if positive and node <= 0:
-            raise ConfigError(f"{path}: '{key}' must be > 0, got {node}")
+    if kind in (float, int):
+        node = number(node, f"{path}: '{key}'", low=0 if positive else None, low_open=True,
+                      integer=kind is int, error=ConfigError)
     elif not isinstance(node, kind):
         raise ConfigError(f"{path}: '{key}' must be a {kind.__name__}, got {node!r}")
     return node

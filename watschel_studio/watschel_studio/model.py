@@ -19,11 +19,12 @@ import numpy as np
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from ruamel.yaml.error import YAMLError
-from watschel_ik.config import ConfigError, Geometry, ServoCalibration, load_geometry, load_servos
-from watschel_ik.kinematics import POSE_NAMES, UnreachableError, forward, inverse
 
+from watschel_core.config import ConfigError, Geometry, ServoCalibration, load_geometry, load_servos
+from watschel_core.names import JOINT_NAMES, POSE_NAMES
+from watschel_core.sequence import KeyframeSequence, SequenceError
+from watschel_ik.kinematics import UnreachableError, forward, inverse
 from watschel_keyframes.gait import Gait, GaitError, gait_path, load_gait
-from watschel_keyframes.sequence import JOINT_NAMES, KeyframeSequence, SequenceError
 
 SECTIONS = ("start", "cycle", "end")
 """The three parts of a gait's sequence, played start once, cycle `cycles` times, end once."""

@@ -38,7 +38,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    from watschel_ik.config import ConfigError
+    from watschel_core.config import ConfigError
 
     from .app import Studio
     from .model import StudioError

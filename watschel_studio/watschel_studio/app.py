@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import viser
 from viser.extras import ViserUrdf
-from watschel_ik.config import load_geometry, load_servos
-from watschel_ik.kinematics import POSE_NAMES, forward
 
-from watschel_keyframes.sequence import JOINT_NAMES
-from .model import (JOINT_SYMBOLS, GaitDocument, PoseState, RobotBody, StudioError, pose_ranges,
-                    quat_to_matrix)
+from watschel_core.config import load_geometry, load_servos
+from watschel_core.names import JOINT_NAMES, POSE_NAMES
+from watschel_ik.kinematics import forward
+
+from .model import JOINT_SYMBOLS, GaitDocument, PoseState, RobotBody, StudioError, pose_ranges, quat_to_matrix
 
 FPS = 30.0  # Hz, preview frame rate
 TOPIC_DEFAULT = "keyframe_sequence"  # == watschel_keyframes.ros.TOPIC (not imported: rclpy stays optional)

@@ -1,0 +1,1 @@
+"""The main job (`make demo`), node parameter files and launch files for the whole Watschel pipeline."""
