@@ -13,7 +13,9 @@
 
 void uart_init(void);
 uint8_t uart_getc(uint8_t *byte);          /* 1 if a byte was waiting */
-void uart_write(const uint8_t *data, uint8_t len);
+uint8_t uart_rx_ready(void);               /* a byte is waiting */
+uint8_t uart_tx_free(void);                /* bytes the transmit ring takes now */
+void uart_tx_put(uint8_t byte);            /* never waits: only after uart_tx_free() */
 uint16_t uart_overruns(void);
 
 void clock_init(void);

@@ -32,7 +32,8 @@ uint32_t clock_ms(void)
     return v;
 }
 
-void ws_hal_send(const uint8_t *data, uint8_t len) { uart_write(data, len); }
+uint8_t ws_hal_tx_free(void) { return uart_tx_free(); }
+void ws_hal_tx_put(uint8_t byte) { uart_tx_put(byte); }
 void ws_hal_eeprom_read(uint16_t addr, uint8_t *dst, uint16_t len)
 {
     eeprom_read_block(dst, (const void *)(uintptr_t)addr, len);
@@ -62,34 +63,49 @@ uint16_t ws_hal_stack_free(void)
 uint16_t ws_hal_late_edges(void) { return servo_late_edges(); }
 uint16_t ws_hal_rx_overruns(void) { return uart_overruns(); }
 
+/* The reset flags at boot (MCUSR: power-on, reset pin, brown-out, watchdog = WS_RESET_* bits). */
+static uint8_t reset_cause;
+uint8_t ws_hal_reset_cause(void) { return reset_cause; }
+
+/* Sleep until the next interrupt (1 ms clock, byte, servo edge), unless a byte came in meanwhile. */
+static void idle(void)
+{
+    cli();
+    if (!uart_rx_ready()) {
+        set_sleep_mode(SLEEP_MODE_IDLE);
+        sleep_enable();
+        sei();
+        sleep_cpu();   /* sei lets exactly this instruction run before any interrupt */
+        sleep_disable();
+    }
+    sei();
+}
+
+/* The servo frame comes first: each pass computes and arms the next frame as soon as the current
+ * one has begun (20 ms ahead), and otherwise does one small piece of work: one received byte (and
+ * the request it completes), or the timeout of a stalled partial frame. Replies never wait for the
+ * transmitter, so no amount of host traffic delays a frame. */
 int main(void)
 {
+    reset_cause = MCUSR & (WS_RESET_POWER_ON | WS_RESET_EXTERNAL | WS_RESET_BROWN_OUT | WS_RESET_WATCHDOG);
+    MCUSR = 0;
     ws_app_init(&app);
     clock_init();
     servo_init(app.pulses);   /* frame 0: home pose (or the held pose of an autoplay) */
     uart_init();
     sei();
     for (;;) {
-        uint8_t b, busy = 0;
+        uint8_t b;
         uint32_t now = servo_frame();
         if (now != 0xFFFFFFFFUL && app.computed_for != now + 1) {
             uint16_t out[WS_SERVO_COUNT];
             ws_app_frame(&app, now + 1, out);
-            if (!servo_set(now + 1, out) && app.player.state == WS_STATE_PLAYING && app.late_frames != 0xFFFFu)
-                app.late_frames++;   /* too late for that frame: the loop computes the next */
-            busy = 1;
-        }
-        while (uart_getc(&b)) {
+            if (!servo_set(now + 1, out))
+                ws_app_frame_missed(&app);   /* it had begun: counted late, the next is computed now */
+        } else if (uart_getc(&b)) {
             ws_app_rx(&app, b, clock_ms());
-            busy = 1;
-        }
-        if (!busy) {
-            cli();
-            set_sleep_mode(SLEEP_MODE_IDLE);
-            sleep_enable();
-            sei();
-            sleep_cpu();   /* any interrupt (1 ms clock, byte, servo edge) wakes us */
-            sleep_disable();
+        } else if (!ws_app_poll(&app, clock_ms())) {
+            idle();
         }
     }
 }

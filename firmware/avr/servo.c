@@ -20,7 +20,7 @@
 #define FIRST_EVENT 4000u
 #define EDGES (WS_SERVO_COUNT + 1)
 
-static const uint8_t pattern[EDGES] = WS_SERVO_PATTERN;
+static const __flash uint8_t pattern[EDGES] = WS_SERVO_PATTERN;
 static volatile uint16_t next_cycles[WS_SERVO_COUNT];
 static uint16_t cur[WS_SERVO_COUNT];
 static volatile uint32_t frame_count = 0xFFFFFFFFUL;

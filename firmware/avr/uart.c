@@ -4,8 +4,11 @@
 #include <util/atomic.h>
 #include "board.h"
 
-#define RX_SIZE 64   /* powers of two */
-#define TX_SIZE 16   /* holds an ACK or NAK (14 bytes); longer replies wait for it to drain */
+/* Sizes are powers of two. The main loop takes a received byte within a few ms whatever it does (a
+ * servo frame, an UPLOAD chunk): 32 bytes are 2.8 ms of line. The transmit ring holds any one reply
+ * (STATUS: 59 bytes); nothing ever waits for it: a reply that does not fit is dropped (STATUS). */
+#define RX_SIZE 32
+#define TX_SIZE 64
 static volatile uint8_t rx_buf[RX_SIZE], tx_buf[TX_SIZE];
 static volatile uint8_t rx_head, rx_tail, tx_head, tx_tail;
 static volatile uint16_t overruns;
@@ -50,16 +53,24 @@ uint8_t uart_getc(uint8_t *byte)
     return 1;
 }
 
-void uart_write(const uint8_t *data, uint8_t len)
+uint8_t uart_rx_ready(void)
 {
-    while (len--) {
-        uint8_t next = (uint8_t)((tx_head + 1) & (TX_SIZE - 1));
-        while (next == tx_tail)
-            ;   /* full: the UDRE interrupt drains it */
-        tx_buf[tx_head] = *data++;
-        tx_head = next;
-        UCSR0B |= _BV(UDRIE0);
-    }
+    return rx_head != rx_tail;
+}
+
+uint8_t uart_tx_free(void)
+{
+    return (uint8_t)((tx_tail - tx_head - 1) & (TX_SIZE - 1));
+}
+
+void uart_tx_put(uint8_t byte)
+{
+    uint8_t next = (uint8_t)((tx_head + 1) & (TX_SIZE - 1));
+    if (next == tx_tail)
+        return;   /* full: never waited for (the caller checked uart_tx_free() first) */
+    tx_buf[tx_head] = byte;
+    tx_head = next;
+    UCSR0B |= _BV(UDRIE0);
 }
 
 uint16_t uart_overruns(void)

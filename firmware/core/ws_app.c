@@ -2,57 +2,85 @@
 #include "ws_crc.h"
 #include "ws_hal.h"
 
-const uint16_t ws_home_pulse[WS_SERVO_COUNT] = WS_HOME_PULSE_INIT;
+const WS_FLASH uint16_t ws_home_pulse[WS_SERVO_COUNT] = WS_HOME_PULSE_INIT;
 
 #define EE_MAGIC0 0x57   /* 'W' */
 #define EE_MAGIC1 0x53   /* 'S' */
 #define EE_FORMAT 1
 #define EE_AUTOPLAY 0x01
-#define SAVE_AUTOPLAY 0x01
-#define SAVE_ERASE 0x02
+#define EE_CRC_SPAN 10   /* the header CRC covers header bytes 0-9, then the keyframes */
 
 static uint16_t rd16(const uint8_t *p) { return (uint16_t)(p[0] | ((uint16_t)p[1] << 8)); }
 static void wr16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
-static void wr32(uint8_t *p, uint32_t v) { wr16(p, (uint16_t)v); wr16(p + 2, (uint16_t)(v >> 16)); }
 
-static void send_frame(uint8_t type, uint8_t tag, const uint8_t *payload, uint8_t len)
+static void inc(uint16_t *c)
 {
-    uint8_t h[WS_HEADER_LEN] = {WS_SYNC0, WS_SYNC1, WS_PROTOCOL_VERSION, type, tag, len};
-    uint16_t crc = ws_crc16(WS_CRC_INIT, h + 2, WS_HEADER_LEN - 2);
-    crc = ws_crc16(crc, payload, len);
-    uint8_t c[WS_CRC_LEN] = {(uint8_t)crc, (uint8_t)(crc >> 8)};
-    ws_hal_send(h, WS_HEADER_LEN);
-    ws_hal_send(payload, len);
-    ws_hal_send(c, WS_CRC_LEN);
+    if (*c != 0xFFFFu)
+        (*c)++;
 }
 
-/* Replies are built in the parser's payload buffer: the request in it has been read by then, and
- * the stack (what the 2 KB SRAM leaves beside the keyframe arena) stays small. */
-static uint8_t *reply_buf(ws_app_t *a) { return a->parser.payload; }
+/* Replies go straight into the transmit buffer, their CRC computed on the way, and only when the
+ * whole frame fits: a reply is never waited for (the servo frames come first); one that does not
+ * fit is dropped and counted, and the host resends after its timeout. */
+static void put8(ws_app_t *a, uint8_t v)
+{
+    a->tx_crc = ws_crc16_update(a->tx_crc, v);
+    ws_hal_tx_put(v);
+}
+
+static void put16(ws_app_t *a, uint16_t v)
+{
+    put8(a, (uint8_t)v);
+    put8(a, (uint8_t)(v >> 8));
+}
+
+static void put32(ws_app_t *a, uint32_t v)
+{
+    put16(a, (uint16_t)v);
+    put16(a, (uint16_t)(v >> 16));
+}
+
+static uint8_t reply(ws_app_t *a, uint8_t type, uint8_t len)
+{
+    if (ws_hal_tx_free() < WS_FRAME_OVERHEAD + len) {
+        inc(&a->tx_dropped);
+        return 0;
+    }
+    ws_hal_tx_put(WS_SYNC0);
+    ws_hal_tx_put(WS_SYNC1);
+    a->tx_crc = WS_CRC_INIT;
+    put8(a, WS_PROTOCOL_VERSION);
+    put8(a, type);
+    put8(a, ws_parser_tag(&a->parser));
+    put8(a, len);
+    return 1;
+}
+
+static void reply_end(ws_app_t *a)
+{
+    uint16_t crc = a->tx_crc;
+    ws_hal_tx_put((uint8_t)crc);
+    ws_hal_tx_put((uint8_t)(crc >> 8));
+}
 
 static void nak(ws_app_t *a, uint8_t req, uint8_t err, uint16_t detail, uint8_t extra)
 {
-    uint8_t *p = reply_buf(a);
-    p[0] = req;
-    p[1] = err;
-    wr16(p + 2, detail);
-    p[4] = extra;
     a->last_error = err;
-    if (a->naks != 0xFFFFu)
-        a->naks++;
-    send_frame(WS_MSG_NAK, a->parser.tag, p, WS_NAK_LEN);
-}
-
-static void ack(ws_app_t *a, const uint8_t *p, uint8_t len)
-{
-    send_frame(WS_MSG_ACK, a->parser.tag, p, len);
+    inc(&a->naks);
+    if (!reply(a, WS_MSG_NAK, WS_NAK_LEN))
+        return;
+    put8(a, req);
+    put8(a, err);
+    put16(a, detail);
+    put8(a, extra);
+    reply_end(a);
 }
 
 /* EEPROM: magic 'WS', format, flags, id u16, n u16, repeat u16, crc u16 (over bytes 0-9 and the
  * keyframes), 4 reserved, then n packed keyframes. */
 static uint16_t ee_crc(const uint8_t *hdr, const uint8_t *data, uint16_t len)
 {
-    return ws_crc16(ws_crc16(WS_CRC_INIT, hdr, 10), data, len);
+    return ws_crc16(ws_crc16(WS_CRC_INIT, hdr, EE_CRC_SPAN), data, len);
 }
 
 static void boot_from_eeprom(ws_app_t *a)
@@ -70,6 +98,7 @@ static void boot_from_eeprom(ws_app_t *a)
     s->n = n;
     s->base = 0;
     s->valid = 1;
+    a->store.active_crc = ws_store_wire_crc(&a->store, s);
     a->flags |= WS_FLAG_EEPROM | WS_FLAG_BOOTED_EEPROM;
     if (h[3] & EE_AUTOPLAY) {
         a->flags |= WS_FLAG_AUTOPLAY;
@@ -79,36 +108,38 @@ static void boot_from_eeprom(ws_app_t *a)
 
 void ws_app_init(ws_app_t *a)
 {
+    uint16_t home[WS_SERVO_COUNT];
+    for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
+        a->pulses[i] = home[i] = ws_home_pulse[i];
     ws_parser_init(&a->parser);
     ws_store_init(&a->store);
-    ws_player_init(&a->player, ws_home_pulse);
+    ws_player_init(&a->player, home);
     a->computed_for = 0;
-    for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
-        a->pulses[i] = ws_home_pulse[i];
-    a->naks = a->late_frames = 0;
+    a->naks = a->late_frames = a->tx_dropped = 0;
     a->last_error = WS_ERR_NONE;
-    a->flags = 0;
+    a->flags = a->moving = 0;
     boot_from_eeprom(a);
 }
 
 static void on_info(ws_app_t *a)
 {
-    uint8_t *p = reply_buf(a);
-    p[0] = WS_FW_VERSION_MAJOR;
-    p[1] = WS_FW_VERSION_MINOR;
-    p[2] = WS_PROTOCOL_VERSION;
-    p[3] = WS_SERVO_COUNT;
-    wr16(p + 4, WS_CAPACITY);
-    wr16(p + 6, WS_ARENA_KEYFRAMES);
-    wr16(p + 8, WS_EEPROM_CAPACITY);
-    p[10] = WS_MAX_CHUNK;
-    p[11] = WS_RX_TIMEOUT_MS;
-    wr16(p + 12, WS_FRAME_PERIOD_US);
-    for (uint8_t i = 0; i < WS_SERVO_COUNT; i++) {
-        wr16(p + 14 + 2 * i, ws_pulse_min[i]);
-        wr16(p + 22 + 2 * i, ws_pulse_max[i]);
-    }
-    send_frame(WS_MSG_INFO, a->parser.tag, p, WS_INFO_LEN);
+    if (!reply(a, WS_MSG_INFO, WS_INFO_LEN))
+        return;
+    put8(a, WS_FW_VERSION_MAJOR);
+    put8(a, WS_FW_VERSION_MINOR);
+    put8(a, WS_PROTOCOL_VERSION);
+    put8(a, WS_SERVO_COUNT);
+    put16(a, WS_CAPACITY);
+    put16(a, WS_ARENA_KEYFRAMES);
+    put16(a, WS_EEPROM_CAPACITY);
+    put8(a, WS_MAX_CHUNK);
+    put8(a, WS_RX_TIMEOUT_MS);
+    put16(a, WS_FRAME_PERIOD_US);
+    for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
+        put16(a, ws_pulse_min[i]);
+    for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
+        put16(a, ws_pulse_max[i]);
+    reply_end(a);
 }
 
 static uint8_t status_flags(const ws_app_t *a)
@@ -125,32 +156,34 @@ static void on_status(ws_app_t *a)
 {
     const ws_player_t *pl = &a->player;
     const ws_parser_t *ps = &a->parser;
-    uint8_t *p = reply_buf(a);
-    uint32_t dropped = (uint32_t)ps->too_long + ps->timeouts;
-    p[0] = pl->state;
-    p[1] = status_flags(a);
-    p[2] = a->last_error;
+    if (!reply(a, WS_MSG_STATUS_REPLY, WS_STATUS_LEN))
+        return;
     uint16_t late = ws_hal_late_edges();
-    p[3] = late > 0xFF ? 0xFF : (uint8_t)late;
-    wr16(p + 4, a->store.active.valid ? a->store.active.id : 0);
-    wr16(p + 6, a->store.active.valid ? a->store.active.n : 0);
-    wr16(p + 8, pl->slot.id);
-    wr16(p + 10, pl->k);
-    wr16(p + 12, pl->cycle);
-    wr32(p + 14, pl->t_ms);
-    wr32(p + 18, a->computed_for);
+    put8(a, pl->state);
+    put8(a, status_flags(a));
+    put8(a, a->last_error);
+    put8(a, late > 0xFF ? 0xFF : (uint8_t)late);
+    put16(a, a->store.active.valid ? a->store.active.id : 0);
+    put16(a, a->store.active.valid ? a->store.active.n : 0);
+    put16(a, pl->slot.id);
+    put16(a, pl->k);
+    put16(a, pl->cycle);
+    put32(a, pl->t_ms);
+    put32(a, a->computed_for);
     for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
-        wr16(p + 22 + 2 * i, a->pulses[i]);
-    wr16(p + 30, ps->frames);
-    wr16(p + 32, ps->crc_errors);
-    wr16(p + 34, dropped > 0xFFFFu ? 0xFFFFu : (uint16_t)dropped);
-    wr16(p + 36, ps->garbage);
-    wr16(p + 38, a->naks);
-    wr16(p + 40, a->late_frames);
-    wr16(p + 42, a->store.staging.valid ? a->store.staging.n : 0);
-    wr16(p + 44, ws_hal_stack_free());
-    wr16(p + 46, ws_hal_rx_overruns());
-    send_frame(WS_MSG_STATUS_REPLY, ps->tag, p, WS_STATUS_LEN);
+        put16(a, a->pulses[i]);
+    put16(a, ps->frames);
+    put16(a, ps->crc_errors);
+    put16(a, ps->dropped);
+    put16(a, ps->garbage);
+    put16(a, a->naks);
+    put16(a, a->late_frames);
+    put16(a, a->store.staging.valid ? a->store.staging.n : 0);
+    put16(a, ws_hal_stack_free());
+    put16(a, ws_hal_rx_overruns());
+    put16(a, a->tx_dropped);
+    put8(a, ws_hal_reset_cause());
+    reply_end(a);
 }
 
 static const ws_slot_t *busy_slot(const ws_app_t *a)
@@ -167,13 +200,13 @@ static void on_upload(ws_app_t *a, const uint8_t *pl, uint8_t len)
         nak(a, WS_MSG_UPLOAD, err, detail, extra);
         return;
     }
-    uint16_t id = rd16(pl);
-    uint8_t *p = reply_buf(a);   /* = pl: read before written */
-    p[0] = WS_MSG_UPLOAD;
-    wr16(p + 1, id);
-    wr16(p + 3, detail);
-    p[5] = committed;
-    ack(a, p, 6);
+    if (!reply(a, WS_MSG_ACK, WS_ACK_UPLOAD_LEN))
+        return;
+    put8(a, WS_MSG_UPLOAD);
+    put16(a, rd16(pl));
+    put16(a, detail);
+    put8(a, committed);
+    reply_end(a);
 }
 
 static void on_play(ws_app_t *a, const uint8_t *pl)
@@ -191,32 +224,55 @@ static void on_play(ws_app_t *a, const uint8_t *pl)
     /* t = 0 is the frame after the last one computed; the pose held is that frame's. */
     uint32_t start = a->computed_for + 1;
     uint32_t d = ws_player_play(&a->player, &a->store, s, repeat, start, a->pulses);
-    uint8_t *p = reply_buf(a);
-    p[0] = WS_MSG_PLAY;
-    wr32(p + 1, start);
-    wr32(p + 5, d);
-    ack(a, p, 9);
+    if (!reply(a, WS_MSG_ACK, WS_ACK_PLAY_LEN))
+        return;
+    put8(a, WS_MSG_PLAY);
+    put32(a, start);
+    put32(a, d);
+    reply_end(a);
 }
 
 static void on_stop(ws_app_t *a)
 {
     if (a->player.state == WS_STATE_PLAYING)
         ws_player_stop(&a->player, a->pulses);
-    uint8_t *p = reply_buf(a);
-    p[0] = WS_MSG_STOP;
-    wr32(p + 1, a->computed_for);
-    ack(a, p, 5);
+    if (!reply(a, WS_MSG_ACK, WS_ACK_STOP_LEN))
+        return;
+    put8(a, WS_MSG_STOP);
+    put32(a, a->computed_for);
+    reply_end(a);
+}
+
+static void ack_save(ws_app_t *a, uint16_t written)
+{
+    if (!reply(a, WS_MSG_ACK, WS_ACK_SAVE_LEN))
+        return;
+    put8(a, WS_MSG_SAVE);
+    put16(a, written);
+    reply_end(a);
+}
+
+/* Read back: the EEPROM holds header h and its keyframes (a failed write is reported, not assumed). */
+static uint8_t ee_verify(const uint8_t *h, uint16_t len)
+{
+    uint16_t crc = WS_CRC_INIT;
+    for (uint16_t i = 0; i < WS_EEPROM_HEADER + len; i++) {
+        uint8_t b;
+        ws_hal_eeprom_read(i, &b, 1);
+        if (i < WS_EEPROM_HEADER && b != h[i])
+            return 0;
+        if (i < EE_CRC_SPAN || i >= WS_EEPROM_HEADER)
+            crc = ws_crc16_update(crc, b);
+    }
+    return crc == rd16(h + 10);
 }
 
 static void on_save(ws_app_t *a, const uint8_t *pl)
 {
     uint8_t flags = pl[0];
     uint16_t repeat = rd16(pl + 1);
-    /* header, its read-back and a read-back chunk in the (read) request buffer, not on the stack */
-    uint8_t *h = reply_buf(a), *back = h + WS_EEPROM_HEADER, *chunk = back + WS_EEPROM_HEADER;
-    typedef char fits[(3 * WS_EEPROM_HEADER <= WS_MAX_PAYLOAD) ? 1 : -1];
-    (void)sizeof(fits);
-    if (flags & ~(SAVE_AUTOPLAY | SAVE_ERASE)) {
+    uint8_t h[WS_EEPROM_HEADER] = {0};
+    if (flags & ~(WS_SAVE_AUTOPLAY | WS_SAVE_ERASE)) {
         nak(a, WS_MSG_SAVE, WS_ERR_BAD_ARGUMENT, flags, 0);
         return;
     }
@@ -224,14 +280,10 @@ static void on_save(ws_app_t *a, const uint8_t *pl)
         nak(a, WS_MSG_SAVE, WS_ERR_BUSY, 0, 0);
         return;
     }
-    for (uint8_t i = 0; i < WS_EEPROM_HEADER; i++)
-        h[i] = 0;
-    if (flags & SAVE_ERASE) {
+    if (flags & WS_SAVE_ERASE) {
         ws_hal_eeprom_write(0, h, WS_EEPROM_HEADER);
         a->flags &= (uint8_t)~(WS_FLAG_EEPROM | WS_FLAG_AUTOPLAY);
-        h[0] = WS_MSG_SAVE;
-        wr16(h + 1, WS_EEPROM_HEADER);
-        ack(a, h, 3);
+        ack_save(a, WS_EEPROM_HEADER);
         return;
     }
     const ws_slot_t *s = &a->store.active;
@@ -244,73 +296,91 @@ static void on_save(ws_app_t *a, const uint8_t *pl)
     h[0] = EE_MAGIC0;
     h[1] = EE_MAGIC1;
     h[2] = EE_FORMAT;
-    h[3] = (flags & SAVE_AUTOPLAY) ? EE_AUTOPLAY : 0;
+    h[3] = (flags & WS_SAVE_AUTOPLAY) ? EE_AUTOPLAY : 0;
     wr16(h + 4, s->id);
     wr16(h + 6, s->n);
     wr16(h + 8, repeat);
     wr16(h + 10, ee_crc(h, data, len));
     ws_hal_eeprom_write(WS_EEPROM_HEADER, data, len);
     ws_hal_eeprom_write(0, h, WS_EEPROM_HEADER);
-    /* Read back: a failed write is reported, not assumed. */
-    ws_hal_eeprom_read(0, back, WS_EEPROM_HEADER);
-    uint16_t crc = ws_crc16(WS_CRC_INIT, back, 10);
-    for (uint16_t i = 0; i < len; i += WS_EEPROM_HEADER) {
-        uint16_t m = (uint16_t)(len - i < WS_EEPROM_HEADER ? len - i : WS_EEPROM_HEADER);
-        ws_hal_eeprom_read(WS_EEPROM_HEADER + i, chunk, m);
-        crc = ws_crc16(crc, chunk, m);
-    }
-    if (crc != rd16(back + 10) || crc != rd16(h + 10)) {
+    if (!ee_verify(h, len)) {
         nak(a, WS_MSG_SAVE, WS_ERR_EEPROM, 0, 0);
         return;
     }
     a->flags |= WS_FLAG_EEPROM;
-    if (flags & SAVE_AUTOPLAY)
+    if (flags & WS_SAVE_AUTOPLAY)
         a->flags |= WS_FLAG_AUTOPLAY;
     else
         a->flags &= (uint8_t)~WS_FLAG_AUTOPLAY;
-    h[0] = WS_MSG_SAVE;
-    wr16(h + 1, (uint16_t)(len + WS_EEPROM_HEADER));
-    ack(a, h, 3);
+    ack_save(a, (uint16_t)(len + WS_EEPROM_HEADER));
 }
 
 static void dispatch(ws_app_t *a)
 {
     ws_parser_t *ps = &a->parser;
-    if (ps->version != WS_PROTOCOL_VERSION) {
-        nak(a, ps->type, WS_ERR_BAD_VERSION, ps->version, WS_PROTOCOL_VERSION);
+    uint8_t type = ws_parser_type(ps), len = ws_parser_len(ps);
+    if (ws_parser_version(ps) != WS_PROTOCOL_VERSION) {
+        nak(a, type, WS_ERR_BAD_VERSION, ws_parser_version(ps), WS_PROTOCOL_VERSION);
         return;
     }
-    if (ps->type < WS_MSG_HELLO || ps->type > WS_MSG_SAVE) {
-        nak(a, ps->type, WS_ERR_UNKNOWN_TYPE, ps->type, 0);
+    if (type < WS_MSG_HELLO || type > WS_MSG_SAVE) {
+        nak(a, type, WS_ERR_UNKNOWN_TYPE, type, 0);
         return;
     }
     /* payload length by request type (UPLOAD: checked per chunk); a switch, not a table in RAM */
-    uint8_t want = ps->type == WS_MSG_PLAY ? 4 : ps->type == WS_MSG_SAVE ? 3 : 0;
-    if (ps->type != WS_MSG_UPLOAD && ps->len != want) {
-        nak(a, ps->type, WS_ERR_BAD_LENGTH, ps->len, want);
+    uint8_t want = type == WS_MSG_PLAY ? WS_PLAY_LEN : type == WS_MSG_SAVE ? WS_SAVE_LEN : 0;
+    if (type != WS_MSG_UPLOAD && len != want) {
+        nak(a, type, WS_ERR_BAD_LENGTH, len, want);
         return;
     }
-    switch (ps->type) {
+    switch (type) {
     case WS_MSG_HELLO: on_info(a); break;
-    case WS_MSG_UPLOAD: on_upload(a, ps->payload, ps->len); break;
-    case WS_MSG_PLAY: on_play(a, ps->payload); break;
+    case WS_MSG_UPLOAD: on_upload(a, ws_parser_payload(ps), len); break;
+    case WS_MSG_PLAY: on_play(a, ws_parser_payload(ps)); break;
     case WS_MSG_STOP: on_stop(a); break;
     case WS_MSG_STATUS: on_status(a); break;
-    default: on_save(a, ps->payload); break;
+    default: on_save(a, ws_parser_payload(ps)); break;
     }
+}
+
+/* The bytes of a failed frame, parsed again from the next SYNC pair inside it (and the requests they
+ * complete). Replies never touch the parser's buffer, so the rest waits there intact. */
+static void replay(ws_app_t *a, uint32_t now_ms)
+{
+    uint8_t r;
+    while ((r = ws_parser_replay(&a->parser, now_ms)) != 0)
+        if (r == 1 + WS_PARSE_FRAME)
+            dispatch(a);
 }
 
 void ws_app_rx(ws_app_t *a, uint8_t byte, uint32_t now_ms)
 {
     if (ws_parser_feed(&a->parser, byte, now_ms) == WS_PARSE_FRAME)
         dispatch(a);
+    replay(a, now_ms);
+}
+
+uint8_t ws_app_poll(ws_app_t *a, uint32_t now_ms)
+{
+    if (!ws_parser_expire(&a->parser, now_ms))
+        return 0;
+    replay(a, now_ms);
+    return 1;
+}
+
+static void count_late(ws_app_t *a, uint32_t n)
+{
+    uint32_t v = a->late_frames + n;
+    a->late_frames = v > 0xFFFFu ? 0xFFFFu : (uint16_t)v;
 }
 
 void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT])
 {
-    /* frames skipped while playing (while holding, e.g. during SAVE, nothing moves anyway) */
-    if (frame > a->computed_for + 1 && a->player.state == WS_STATE_PLAYING && a->late_frames != 0xFFFFu)
-        a->late_frames++;
+    /* Frames of a playback skipped since the last one computed: each one is late (while holding,
+     * e.g. during SAVE, the pose does not change and the timer repeats it). */
+    a->moving = a->player.state == WS_STATE_PLAYING;
+    if (a->moving && frame > a->computed_for + 1)
+        count_late(a, frame - a->computed_for - 1);
     ws_player_frame(&a->player, &a->store, frame, out);
     for (uint8_t i = 0; i < WS_SERVO_COUNT; i++) {   /* whatever arrives, never past a limit */
         if (out[i] < ws_pulse_min[i])
@@ -320,4 +390,10 @@ void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT])
         a->pulses[i] = out[i];
     }
     a->computed_for = frame;
+}
+
+void ws_app_frame_missed(ws_app_t *a)
+{
+    if (a->moving)
+        count_late(a, 1);
 }

@@ -12,15 +12,25 @@ typedef struct {
     ws_player_t player;
     uint32_t computed_for;                 /* last frame whose pulses were computed */
     uint16_t pulses[WS_SERVO_COUNT];       /* ... and those pulses (clamped) */
-    uint16_t naks, late_frames;
+    uint16_t naks, late_frames, tx_dropped;
+    uint16_t tx_crc;                       /* CRC of the reply being queued */
     uint8_t last_error, flags;
+    uint8_t moving;                        /* the frame last computed was one of a playback */
 } ws_app_t;
 
-extern const uint16_t ws_home_pulse[WS_SERVO_COUNT];
+extern const WS_FLASH uint16_t ws_home_pulse[WS_SERVO_COUNT];
 
 /* Home pose for frame 0, then the sequence saved in EEPROM (playing it if its autoplay flag is set). */
 void ws_app_init(ws_app_t *a);
+/* One received byte (and every request it completes); never waits for the transmitter: a reply
+ * that does not fit is dropped and counted (STATUS tx_dropped). */
 void ws_app_rx(ws_app_t *a, uint8_t byte, uint32_t now_ms);
-/* Pulses for servo frame `frame` (> computed_for), clamped to the limits. */
+/* While no byte waits: a partial frame stalled for more than WS_RX_TIMEOUT_MS is dropped and the
+ * requests inside it are read (returns 1 if there was one). */
+uint8_t ws_app_poll(ws_app_t *a, uint32_t now_ms);
+/* Pulses for servo frame `frame` (> computed_for), clamped to the limits. Frames skipped since the
+ * last one computed are counted late (while playing). */
 void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT]);
+/* The frame just computed could not be armed in time (it had started): counted late. */
+void ws_app_frame_missed(ws_app_t *a);
 #endif

@@ -6,8 +6,8 @@
 
 #define WS_SYNC0 0xA5
 #define WS_SYNC1 0x5A
-#define WS_PROTOCOL_VERSION 1
-#define WS_FW_VERSION_MAJOR 1
+#define WS_PROTOCOL_VERSION 2
+#define WS_FW_VERSION_MAJOR 2
 #define WS_FW_VERSION_MINOR 0
 
 /* Frame: SYNC0 SYNC1 VER TYPE TAG LEN PAYLOAD[LEN] CRC_LO CRC_HI.
@@ -66,9 +66,25 @@
 #define WS_FLAG_AUTOPLAY 0x08   /* ... which plays at boot */
 #define WS_FLAG_BOOTED_EEPROM 0x10 /* this boot loaded the sequence from EEPROM */
 
-/* INFO payload length and STATUS_REPLY payload length (fixed). */
+/* STATUS reset cause: the reset flags of the chip at boot (MCUSR bits on the ATmega328P). */
+#define WS_RESET_POWER_ON 0x01
+#define WS_RESET_EXTERNAL 0x02   /* reset pin: the DTR pulse of opening the USB port, the button */
+#define WS_RESET_BROWN_OUT 0x04  /* supply dipped below the brown-out level (servos starting at once) */
+#define WS_RESET_WATCHDOG 0x08
+
+/* SAVE flags. */
+#define WS_SAVE_AUTOPLAY 0x01   /* play the saved sequence at boot */
+#define WS_SAVE_ERASE 0x02      /* invalidate the EEPROM copy instead */
+
+/* Payload lengths (fixed): requests with a payload, then the replies. */
+#define WS_PLAY_LEN 4          /* seq_id u16, repeat u16 */
+#define WS_SAVE_LEN 3          /* flags u8, repeat u16 */
 #define WS_INFO_LEN 30
-#define WS_STATUS_LEN 48
-#define WS_NAK_LEN 5
+#define WS_STATUS_LEN 51
+#define WS_NAK_LEN 5           /* request u8, code u8, detail u16, extra u8 */
+#define WS_ACK_UPLOAD_LEN 6    /* request u8, seq_id u16, received u16, committed u8 */
+#define WS_ACK_PLAY_LEN 9      /* request u8, start_frame u32, duration_ms u32 */
+#define WS_ACK_STOP_LEN 5      /* request u8, frame u32 */
+#define WS_ACK_SAVE_LEN 3      /* request u8, bytes written u16 */
 
 #endif

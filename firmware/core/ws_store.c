@@ -1,8 +1,9 @@
 #include "ws_store.h"
 #include "ws_crc.h"
+#include <string.h>
 
-const uint16_t ws_pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
-const uint16_t ws_pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
+const WS_FLASH uint16_t ws_pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
+const WS_FLASH uint16_t ws_pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
 
 typedef char ws_assert_offsets_fit[(WS_PULSE_RANGE_MAX <= 1023) ? 1 : -1];   /* 10-bit offsets */
 typedef char ws_assert_four_servos[(WS_SERVO_COUNT == 4) ? 1 : -1];         /* packing below */
@@ -56,6 +57,52 @@ void ws_store_get(const ws_store_t *s, const ws_slot_t *slot, uint16_t k, uint16
     ws_kf_unpack(&s->arena[(uint16_t)(slot->base + k) * WS_KF_BYTES], dt, pulse);
 }
 
+/* Keyframe k of a slot as its 12-byte wire record (time since t = 0, then the pulses). */
+static void wire_record(const ws_store_t *s, const ws_slot_t *slot, uint16_t k, uint32_t t, uint8_t *w)
+{
+    uint16_t dt, p[WS_SERVO_COUNT];
+    ws_store_get(s, slot, k, &dt, p);
+    t += dt;
+    for (uint8_t i = 0; i < 4; i++)
+        w[i] = (uint8_t)(t >> (8 * i));
+    for (uint8_t i = 0; i < WS_SERVO_COUNT; i++) {
+        w[4 + 2 * i] = (uint8_t)p[i];
+        w[5 + 2 * i] = (uint8_t)(p[i] >> 8);
+    }
+}
+
+uint16_t ws_store_wire_crc(const ws_store_t *s, const ws_slot_t *slot)
+{
+    uint16_t crc = WS_CRC_INIT;
+    uint32_t t = 0;
+    for (uint16_t k = 0; k < slot->n; k++) {
+        uint8_t w[WS_KEYFRAME_WIRE_LEN];
+        wire_record(s, slot, k, t, w);
+        t = rd32(w);
+        crc = ws_crc16(crc, w, WS_KEYFRAME_WIRE_LEN);
+    }
+    return crc;
+}
+
+/* The chunk (count records from keyframe `first`, seq_crc `crc`) is the last one of the stored
+ * sequence `id` of `total` keyframes itself: the same whole-sequence CRC and the same records. */
+__attribute__((noinline)) static uint8_t is_stored_tail(const ws_store_t *s, uint16_t id, uint16_t total, uint16_t first, uint8_t count,
+                              uint16_t crc, const uint8_t *kf)
+{
+    const ws_slot_t *a = &s->active;
+    if (!a->valid || a->id != id || a->n != total || s->active_crc != crc || first + count != total)
+        return 0;
+    uint32_t t = 0;
+    for (uint16_t k = 0; k < total; k++) {
+        uint8_t w[WS_KEYFRAME_WIRE_LEN];
+        wire_record(s, a, k, t, w);
+        t = rd32(w);
+        if (k >= first && memcmp(w, kf + (uint16_t)(k - first) * WS_KEYFRAME_WIRE_LEN, WS_KEYFRAME_WIRE_LEN))
+            return 0;
+    }
+    return 1;
+}
+
 static uint8_t overlaps(uint16_t base, uint16_t n, const ws_slot_t *o)
 {
     return o && o->valid && o->n && base < o->base + o->n && o->base < base + n;
@@ -104,9 +151,8 @@ uint8_t ws_store_upload(ws_store_t *s, const uint8_t *pl, uint8_t len, const ws_
     }
     ws_slot_t *st = &s->staging;
     if (first != 0) {
-        if (!st->valid && s->active.valid && s->active.id == id && s->active.n == total &&
-            first + count == total) {   /* the last chunk again (its ACK was lost) */
-            *detail = total;
+        if (!st->valid && is_stored_tail(s, id, total, first, count, crc, pl + WS_UPLOAD_HEADER_LEN)) {
+            *detail = total;   /* the last chunk again (its ACK was lost): ack the commit again */
             *committed = 1;
             return WS_ERR_NONE;
         }
@@ -179,6 +225,7 @@ uint8_t ws_store_upload(ws_store_t *s, const uint8_t *pl, uint8_t len, const ws_
             return WS_ERR_SEQ_CRC;
         s->active = *st;
         s->active.valid = 1;
+        s->active_crc = s->st_crc;
         *committed = 1;
     }
     return WS_ERR_NONE;

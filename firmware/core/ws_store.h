@@ -9,9 +9,16 @@
 #include "ws_config.h"
 #include "ws_protocol.h"
 
+/* Constant tables stay in flash on the chip (its 2 KB of SRAM are for the keyframes). */
+#ifdef __AVR__
+#define WS_FLASH __flash
+#else
+#define WS_FLASH
+#endif
+
 /* Hard pulse limits (µs) per servo, from config/servos.yaml. */
-extern const uint16_t ws_pulse_min[WS_SERVO_COUNT];
-extern const uint16_t ws_pulse_max[WS_SERVO_COUNT];
+extern const WS_FLASH uint16_t ws_pulse_min[WS_SERVO_COUNT];
+extern const WS_FLASH uint16_t ws_pulse_max[WS_SERVO_COUNT];
 
 /* Packed keyframe: dt_ms u16 (time since the previous keyframe; keyframe 0: since t=0), then the
  * four pulses as 10-bit offsets from WS_PULSE_MIN (40 bits). */
@@ -40,6 +47,7 @@ typedef struct {
     uint8_t arena[WS_ARENA_KEYFRAMES * WS_KF_BYTES];
     ws_slot_t active;
     ws_slot_t staging;          /* valid = an upload is open */
+    uint16_t active_crc;        /* seq_crc of the stored sequence (the CRC of its wire records) */
     uint16_t st_total, st_crc, st_run_crc;
     uint32_t st_last_t;
 } ws_store_t;
@@ -50,10 +58,14 @@ void ws_kf_unpack(const uint8_t *src, uint16_t *dt_ms, uint16_t pulse[WS_SERVO_C
 /* Keyframe k of a slot. */
 void ws_store_get(const ws_store_t *s, const ws_slot_t *slot, uint16_t k, uint16_t *dt_ms,
                   uint16_t pulse[WS_SERVO_COUNT]);
+/* CRC-16 of a slot's keyframes as wire records (what UPLOAD's seq_crc covers). */
+uint16_t ws_store_wire_crc(const ws_store_t *s, const ws_slot_t *slot);
 /* Apply one UPLOAD payload. `busy` is the arena region the player is reading (NULL or n = 0: none); the
  * stored sequence is never dropped: an upload that fits beside neither it nor `busy` is BUSY.
  * Returns WS_ERR_*; *detail names the offending keyframe index (or the count / expected index),
- * *extra the servo for WS_ERR_PULSE_LIMIT; *committed is set when the sequence became active. */
+ * *extra the servo for WS_ERR_PULSE_LIMIT; *committed is set when the sequence became active, or when
+ * the chunk is the last one of the stored sequence itself (id, count, seq_crc and records all equal:
+ * the ACK of that commit was lost). */
 uint8_t ws_store_upload(ws_store_t *s, const uint8_t *payload, uint8_t len, const ws_slot_t *busy,
                         uint16_t *detail, uint8_t *extra, uint8_t *committed);
 #endif

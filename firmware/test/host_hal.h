@@ -5,16 +5,29 @@
 #include <string.h>
 #include "ws_hal.h"
 
+/* Everything sent lands in host_tx. host_tx_room is what the transmit buffer takes (a real one
+ * drains at the line rate: the fuzzer models that); a byte put past it is a bug of the core. */
 static uint8_t host_tx[4096];
 static unsigned host_tx_len;
+static unsigned host_tx_room = 4096;
+static uint8_t host_reset_cause = 0x01;   /* power-on */
 static uint8_t host_eeprom[1024];
+static void (*host_tx_hook)(void);        /* called after every byte put (the fuzzer's reply oracle) */
 
-void ws_hal_send(const uint8_t *d, uint8_t len)
+static inline void host_tx_reset(void)
 {
-    if (host_tx_len + len <= sizeof host_tx) {
-        memcpy(host_tx + host_tx_len, d, len);
-        host_tx_len += len;
-    }
+    host_tx_len = 0;
+    host_tx_room = sizeof host_tx;
+}
+uint8_t ws_hal_tx_free(void) { return (uint8_t)(host_tx_room > 255 ? 255 : host_tx_room); }
+void ws_hal_tx_put(uint8_t b)
+{
+    if (host_tx_room == 0 || host_tx_len >= sizeof host_tx)
+        __builtin_trap();   /* a reply put without room: it would have waited for the transmitter */
+    host_tx[host_tx_len++] = b;
+    host_tx_room--;
+    if (host_tx_hook)
+        host_tx_hook();
 }
 void ws_hal_eeprom_read(uint16_t a, uint8_t *d, uint16_t len)
 {
@@ -31,4 +44,5 @@ void ws_hal_eeprom_write(uint16_t a, const uint8_t *s, uint16_t len)
 uint16_t ws_hal_stack_free(void) { return 0xFFFF; }
 uint16_t ws_hal_late_edges(void) { return 0; }
 uint16_t ws_hal_rx_overruns(void) { return 0; }
+uint8_t ws_hal_reset_cause(void) { return host_reset_cause; }
 #endif

@@ -32,7 +32,7 @@ static void feed(const uint8_t *b, unsigned n)
 static uint8_t request(uint8_t type, const uint8_t *pl, uint8_t len, uint8_t *reply, uint8_t *rlen)
 {
     uint8_t f[300];
-    host_tx_len = 0;
+    host_tx_reset();
     feed(f, frame(f, type, pl, len));
     if (host_tx_len < 8)
         return 0;
@@ -134,42 +134,93 @@ static void test_pack(void)
     }
 }
 
+/* Feed bytes at now_ms, parsing again what a failed frame held; returns the number of good frames. */
+static int parse(ws_parser_t *p, const uint8_t *b, unsigned n, uint32_t ms)
+{
+    int frames = 0;
+    for (unsigned i = 0; i < n; i++) {
+        frames += ws_parser_feed(p, b[i], ms) == WS_PARSE_FRAME;
+        uint8_t r;
+        while ((r = ws_parser_replay(p, ms)) != 0)
+            frames += r == 1 + WS_PARSE_FRAME;
+    }
+    return frames;
+}
+
 static void test_parser(void)
 {
     ws_parser_t p;
     uint8_t f[300], n;
     ws_parser_init(&p);
     n = (uint8_t)frame(f, WS_MSG_HELLO, NULL, 0);
-    uint8_t r = 0;
-    for (int i = 0; i < n; i++) r = ws_parser_feed(&p, f[i], 0);
-    CHECK(r == WS_PARSE_FRAME && p.type == WS_MSG_HELLO && p.len == 0);
+    CHECK(parse(&p, f, n, 0) == 1 && ws_parser_type(&p) == WS_MSG_HELLO && ws_parser_len(&p) == 0);
     /* each flipped bit of a frame is caught */
     uint8_t pl[4] = {1, 2, 3, 4};
     n = (uint8_t)frame(f, WS_MSG_PLAY, pl, 4);
     for (int bit = 16; bit < n * 8; bit++) {   /* after the sync bytes */
         ws_parser_init(&p);
         f[bit / 8] ^= (uint8_t)(1 << (bit % 8));
-        int got = 0;
-        for (int i = 0; i < n; i++) got |= ws_parser_feed(&p, f[i], 0) == WS_PARSE_FRAME;
+        int got = parse(&p, f, n, 0);
         f[bit / 8] ^= (uint8_t)(1 << (bit % 8));
-        CHECK(!got);
+        CHECK(!got && p.crc_errors + p.dropped <= 1);   /* a longer LEN: still waiting */
     }
     /* garbage between frames is skipped and counted */
     ws_parser_init(&p);
     const uint8_t junk[5] = {0x00, 0xA5, 0x13, 0xFF, 0x5A};
-    for (int i = 0; i < 5; i++) ws_parser_feed(&p, junk[i], 0);
-    for (int i = 0; i < n; i++) r = ws_parser_feed(&p, f[i], 0);
-    CHECK(r == WS_PARSE_FRAME && p.garbage == 4 && p.frames == 1);
+    CHECK(parse(&p, junk, 5, 0) == 0);
+    CHECK(parse(&p, f, n, 0) == 1 && p.garbage == 4 && p.frames == 1);
     /* a truncated frame is dropped after the timeout; the next one is read */
     ws_parser_init(&p);
-    for (int i = 0; i < n - 3; i++) ws_parser_feed(&p, f[i], 100);
-    for (int i = 0; i < n; i++) r = ws_parser_feed(&p, f[i], 100 + WS_RX_TIMEOUT_MS + 1);
-    CHECK(r == WS_PARSE_FRAME && p.timeouts == 1);
+    parse(&p, f, n - 3u, 100);
+    CHECK(parse(&p, f, n, 100 + WS_RX_TIMEOUT_MS + 1) == 1 && p.dropped == 1);
+    /* ... and by ws_parser_expire() while nothing arrives */
+    ws_parser_init(&p);
+    parse(&p, f, n - 3u, 100);
+    CHECK(!ws_parser_expire(&p, 100 + WS_RX_TIMEOUT_MS) && ws_parser_expire(&p, 100 + WS_RX_TIMEOUT_MS + 1));
+    CHECK(p.dropped == 1 && parse(&p, f, n, 200) == 1);
     /* a length over the buffer is refused at once */
     ws_parser_init(&p);
     const uint8_t big[6] = {WS_SYNC0, WS_SYNC1, 1, 2, 0, WS_MAX_PAYLOAD + 1};
-    for (int i = 0; i < 6; i++) r = ws_parser_feed(&p, big[i], 0);
-    CHECK(r == WS_PARSE_TOO_LONG && p.too_long == 1);
+    CHECK(parse(&p, big, 6, 0) == 0 && p.dropped == 1);
+    CHECK(parse(&p, f, n, 0) == 1);
+}
+
+/* A frame cut after k bytes, then other requests right behind it (within the receive timeout):
+ * none of them is swallowed (issue 12, item 3). */
+static void test_resync(void)
+{
+    uint8_t up[WS_MAX_PAYLOAD], cut[300], st[16], hello[16];
+    for (int i = 0; i < WS_MAX_PAYLOAD; i++)
+        up[i] = (uint8_t)(i * 7 + 3);
+    for (int what = 0; what < 2; what++) {
+        unsigned n = what ? frame(cut, WS_MSG_UPLOAD, up, WS_MAX_PAYLOAD) : frame(cut, WS_MSG_PLAY, up, 4);
+        int bad = 0;
+        for (unsigned k = 1; k < n; k++) {
+            reset_app();
+            now_ms = 1000;
+            unsigned ns = frame(st, WS_MSG_STATUS, NULL, 0);
+            uint8_t tag_st = tag;
+            unsigned nh = frame(hello, WS_MSG_HELLO, NULL, 0);
+            uint8_t tag_hello = tag;
+            host_tx_reset();
+            feed(cut, k);
+            now_ms += 5;                      /* 5 ms later: well within the 20 ms */
+            feed(st, ns);
+            feed(hello, nh);
+            now_ms += WS_RX_TIMEOUT_MS + 1;   /* nothing more comes: the main loop polls */
+            ws_app_poll(&app, now_ms);
+            /* both replies, in order, each echoing its tag */
+            unsigned i = 0, got = 0;
+            while (i + WS_FRAME_OVERHEAD <= host_tx_len) {
+                uint8_t t = host_tx[i + 3], g = host_tx[i + 4];
+                got += (got == 0 && t == WS_MSG_STATUS_REPLY && g == tag_st) ||
+                       (got == 1 && t == WS_MSG_INFO && g == tag_hello);
+                i += WS_FRAME_OVERHEAD + host_tx[i + 5];
+            }
+            bad += got != 2 || app.parser.frames != 2 || app.parser.crc_errors + app.parser.dropped > 1;
+        }
+        CHECK(bad == 0);
+    }
 }
 
 static void test_requests(void)
@@ -194,6 +245,50 @@ static void run_frames(uint32_t from, uint32_t to, uint16_t out[][4])
 }
 
 static uint16_t outbuf[4000][4];
+
+/* Replies never wait for the transmitter: one that does not fit is dropped and counted, and the
+ * request is carried out all the same (issue 12, item 1). */
+static void test_tx_full(void)
+{
+    uint8_t f[32], rep[64], len;
+    reset_app();
+    host_tx_reset();
+    host_tx_room = WS_FRAME_OVERHEAD + WS_STATUS_LEN - 1;   /* one byte short of a STATUS reply */
+    feed(f, frame(f, WS_MSG_STATUS, NULL, 0));
+    CHECK(host_tx_len == 0 && app.tx_dropped == 1);
+    feed(f, frame(f, WS_MSG_HELLO, NULL, 0));               /* INFO is shorter: it fits */
+    CHECK(host_tx_len == WS_FRAME_OVERHEAD + WS_INFO_LEN && app.tx_dropped == 1);
+    make_seq(4, 100, 100);
+    CHECK(upload(3, seq, 4, rep) == WS_MSG_ACK && play(3, 0, rep) == WS_MSG_ACK);
+    host_tx_reset();
+    host_tx_room = 0;
+    feed(f, frame(f, WS_MSG_STOP, NULL, 0));                /* its ACK is dropped, it stops */
+    CHECK(host_tx_len == 0 && app.tx_dropped == 2 && app.player.state == WS_STATE_HOLDING);
+    CHECK(request(WS_MSG_STATUS, NULL, 0, rep, &len) == WS_MSG_STATUS_REPLY && len == WS_STATUS_LEN);
+    CHECK(rd16(rep + 48) == 2 && rep[50] == host_reset_cause);
+}
+
+/* Every frame of a playback that was not armed on time is counted late, once. */
+static void test_late_frames(void)
+{
+    uint8_t rep[64];
+    reset_app();
+    make_seq(10, 100, 200);
+    CHECK(upload(4, seq, 10, rep) == WS_MSG_ACK);
+    run_frames(1, 5, outbuf);
+    CHECK(app.late_frames == 0);   /* holding: nothing counted */
+    ws_app_frame(&app, 9, outbuf[0]);
+    CHECK(app.late_frames == 0);
+    CHECK(play(4, 1, rep) == WS_MSG_ACK);
+    run_frames(10, 20, outbuf);
+    CHECK(app.late_frames == 0);
+    ws_app_frame(&app, 71, outbuf[0]);   /* 50 frames skipped (the main loop held up for 1 s) */
+    CHECK(app.late_frames == 50);
+    ws_app_frame_missed(&app);           /* ... and frame 71 came too late to be armed */
+    CHECK(app.late_frames == 51);
+    ws_app_frame(&app, 72, outbuf[0]);
+    CHECK(app.late_frames == 51);
+}
 
 static void test_playback(void)
 {
@@ -422,6 +517,54 @@ static void test_strict_replace_max(void)
     }
 }
 
+/* The "last chunk again" shortcut ACKs a commit only for the stored sequence itself: same id, count,
+ * whole-sequence CRC and records (issue 12, item 2). */
+static void test_no_false_commit(void)
+{
+    static kf_t a[16], b[16];
+    uint8_t rep[64];
+    reset_app();
+    make_seq(16, 100, 100);
+    memcpy(a, seq, sizeof a);
+    for (int i = 0; i < 16; i++)
+        for (int j = 0; j < 4; j++)
+            b[i].p[j] = (uint16_t)(ws_pulse_max[j] - (a[i].p[j] - ws_pulse_min[j]));
+    for (int i = 0; i < 16; i++)
+        b[i].t = a[i].t + 10;
+    CHECK(upload(7, a, 16, rep) == WS_MSG_ACK && rep[5] == 1);
+    /* another sequence with the same id and count: its chunk 0 lost, its last chunk is no commit */
+    CHECK(upload_part(7, b, 16, 8, 16, rep) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_INDEX && rd16(rep + 2) == 0);
+    CHECK(stored_is(7, a, 16));
+    /* ... not even with a's seq_crc in its header (records differ) */
+    {
+        uint8_t pl[WS_MAX_PAYLOAD];
+        static uint8_t wire[16 * 12];
+        for (uint16_t i = 0; i < 16; i++) {
+            wr32(wire + 12 * i, a[i].t);
+            for (int j = 0; j < 4; j++) wr16(wire + 12 * i + 4 + 2 * j, a[i].p[j]);
+        }
+        wr16(pl, 7); wr16(pl + 2, 16); wr16(pl + 4, 8); pl[6] = 8;
+        wr16(pl + 7, ws_crc16(WS_CRC_INIT, wire, sizeof wire));
+        memcpy(pl + 9, wire + 12 * 8, 12 * 8);
+        pl[9 + 12 * 7 + 4] ^= 1;   /* one pulse of the last record off by 1 us */
+        CHECK(request(WS_MSG_UPLOAD, pl, 9 + 96, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_INDEX);
+        pl[9 + 12 * 7 + 4] ^= 1;   /* a's own last chunk again (its ACK was lost): ACKed as committed */
+        CHECK(request(WS_MSG_UPLOAD, pl, 9 + 96, rep, NULL) == WS_MSG_ACK && rep[5] == 1 && rd16(rep + 3) == 16);
+    }
+    /* the whole of b replaces a */
+    CHECK(upload(7, b, 16, rep) == WS_MSG_ACK && rep[5] == 1 && stored_is(7, b, 16));
+    CHECK(app.store.active_crc == ws_store_wire_crc(&app.store, &app.store.active));
+    /* after a boot from the EEPROM the stored sequence's CRC is known as well */
+    memset(host_eeprom, 0xFF, sizeof host_eeprom);
+    uint8_t save[3] = {0, 1, 0};
+    CHECK(request(WS_MSG_SAVE, save, 3, rep, NULL) == WS_MSG_ACK);
+    uint16_t crc = app.store.active_crc;
+    reset_app();
+    CHECK(stored_is(7, b, 16) && app.store.active_crc == crc);
+    CHECK(upload_part(7, b, 16, 8, 16, rep) == WS_MSG_ACK && rep[5] == 1);
+    CHECK(upload_part(7, a, 16, 8, 16, rep) == WS_MSG_NAK && stored_is(7, b, 16));
+}
+
 static void test_eeprom(void)
 {
     uint8_t rep[64];
@@ -449,11 +592,15 @@ int main(void)
     test_crc();
     test_pack();
     test_parser();
+    test_resync();
     test_requests();
+    test_tx_full();
+    test_late_frames();
     test_playback();
     test_validation();
     test_double_buffer();
     test_strict_replace_max();
+    test_no_false_commit();
     test_eeprom();
     printf("%d checks, %d failures\n", checks, failures);
     return failures != 0;

@@ -13,7 +13,7 @@ from enum import IntEnum
 import numpy as np
 
 SYNC0, SYNC1 = 0xA5, 0x5A
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 HEADER_LEN = 6            # SYNC0 SYNC1 VER TYPE TAG LEN
 CRC_LEN = 2
 FRAME_OVERHEAD = HEADER_LEN + CRC_LEN
@@ -22,9 +22,15 @@ KEYFRAME_WIRE_LEN = 12    # time_ms u32, 4 x pulse_us u16
 MAX_CHUNK = 8
 MAX_PAYLOAD = UPLOAD_HEADER_LEN + MAX_CHUNK * KEYFRAME_WIRE_LEN
 RX_TIMEOUT_MS = 20
+PLAY_LEN = 4              # seq_id u16, repeat u16
+SAVE_LEN = 3              # flags u8, repeat u16
 INFO_LEN = 30
-STATUS_LEN = 48
-NAK_LEN = 5
+STATUS_LEN = 51
+NAK_LEN = 5               # request u8, code u8, detail u16, extra u8
+ACK_UPLOAD_LEN = 6        # request u8, seq_id u16, received u16, committed u8
+ACK_PLAY_LEN = 9          # request u8, start_frame u32, duration_ms u32
+ACK_STOP_LEN = 5          # request u8, frame u32
+ACK_SAVE_LEN = 3          # request u8, bytes written u16
 SERVO_COUNT = 4
 MAX_DT_MS = 0xFFFF        # the firmware stores keyframe times as u16 ms steps
 
@@ -37,6 +43,12 @@ FLAG_AUTOPLAY = 0x08
 FLAG_BOOTED_EEPROM = 0x10
 SAVE_AUTOPLAY = 0x01
 SAVE_ERASE = 0x02
+RESET_POWER_ON = 0x01     # STATUS reset_cause: the chip's reset flags at boot
+RESET_EXTERNAL = 0x02     # reset pin: opening the USB port (DTR), the button
+RESET_BROWN_OUT = 0x04    # the supply dipped (four servos starting at once)
+RESET_WATCHDOG = 0x08
+RESET_NAMES = {RESET_POWER_ON: "power-on", RESET_EXTERNAL: "reset pin", RESET_BROWN_OUT: "brown-out",
+               RESET_WATCHDOG: "watchdog"}
 
 
 class Msg(IntEnum):
@@ -200,13 +212,20 @@ class Status:
     staged: int              # keyframes of an upload in progress
     stack_free: int          # bytes of stack never used since boot
     rx_overruns: int         # bytes lost to a full receive buffer
+    tx_dropped: int          # replies dropped: the transmit buffer was full (requests sent without waiting)
+    reset_cause: int         # RESET_* flags: why the chip last started
 
     @classmethod
     def decode(cls, p: bytes) -> "Status":
         if len(p) != STATUS_LEN:
             raise ValueError(f"STATUS payload must be {STATUS_LEN} bytes, got {len(p)}")
-        v = struct.unpack("<4B5H2I4H9H", p)
-        return cls(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], tuple(v[11:15]), *v[15:24])
+        v = struct.unpack("<4B5H2I4H10HB", p)
+        return cls(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], tuple(v[11:15]), *v[15:26])
+
+    @property
+    def reset_text(self) -> str:
+        """Why the chip last started, in words ('brown-out', 'power-on, reset pin', 'unknown')."""
+        return ", ".join(t for bit, t in RESET_NAMES.items() if self.reset_cause & bit) or "unknown"
 
     @property
     def playing(self) -> bool:
