@@ -2,12 +2,14 @@
 #   make            ELF + HEX (prints flash/RAM use) and the emulator harness build/avr_sim
 #   make test       host unit tests of the portable core
 #   make fuzz       frame parser + command handling under libFuzzer, ASan/UBSan (FUZZ_SECONDS=600)
+#   make fuzz-regress  every input of fuzz/corpus/ once (the request sequences of past bugs)
 #   make gen        regenerate gen/ws_config.h from ../config (check-gen: fail if out of date)
 MCU := atmega328p
 F_CPU := 16000000UL
 BUILD := build
 PYTHON ?= $(if $(wildcard ../.venv/bin/python),../.venv/bin/python,python3)
 FUZZ_SECONDS ?= 600
+FUZZ_MAX_LEN ?= 512
 
 CORE := core/ws_crc.c core/ws_parser.c core/ws_store.c core/ws_player.c core/ws_app.c
 AVR_SRC := avr/main.c avr/uart.c avr/servo.c
@@ -22,7 +24,7 @@ HOST_CFLAGS := -std=c99 -O1 -g -Wall -Wextra -Werror -Icore -Igen
 SIM_CFLAGS := -std=gnu99 -O2 -Wall -Wextra $(shell pkg-config --cflags simavr 2>/dev/null)
 SIM_LIBS := $(shell pkg-config --libs simavr 2>/dev/null || echo -lsimavr) -lelf -lutil -lpthread
 
-.PHONY: all size test fuzz fuzz-build gen check-gen clean
+.PHONY: all size test fuzz fuzz-build fuzz-regress gen check-gen clean
 all: $(BUILD)/watschel.hex $(BUILD)/avr_sim size
 
 $(BUILD)/watschel.elf: $(CORE) $(AVR_SRC) $(HDRS) | $(BUILD)
@@ -50,17 +52,27 @@ $(BUILD)/test_core: test/test_core.c $(CORE) $(HDRS) | $(BUILD)
 test: $(BUILD)/test_core
 	$(BUILD)/test_core
 
-$(BUILD)/fuzz_parser: fuzz/fuzz_parser.c $(CORE) $(HDRS) | $(BUILD)
-	clang -g -O1 -Icore -Igen -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-		-o $@ fuzz/fuzz_parser.c $(CORE)
+# The core is instrumented for coverage; the harness (its oracles, the reference parser) is not.
+FUZZ_CFLAGS := -g -O1 -Icore -Igen -fsanitize=address,undefined -fno-sanitize-recover=all
+FUZZ_OBJ := $(patsubst core/%.c,$(BUILD)/fuzz-%.o,$(CORE))
+$(BUILD)/fuzz-%.o: core/%.c $(HDRS) | $(BUILD)
+	clang $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -c -o $@ $<
+$(BUILD)/fuzz_harness.o: fuzz/fuzz_parser.c $(HDRS) test/host_hal.h | $(BUILD)
+	clang $(FUZZ_CFLAGS) -c -o $@ $<
+$(BUILD)/fuzz_parser: $(BUILD)/fuzz_harness.o $(FUZZ_OBJ)
+	clang $(FUZZ_CFLAGS) -fsanitize=fuzzer -o $@ $^
 
 fuzz-build: $(BUILD)/fuzz_parser
 
+# New inputs go to build/corpus; fuzz/corpus (committed) and the generated seeds are read only.
 fuzz: $(BUILD)/fuzz_parser
 	mkdir -p $(BUILD)/corpus
 	$(PYTHON) fuzz/make_seeds.py $(BUILD)/seeds
-	$(BUILD)/fuzz_parser -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -artifact_prefix=$(BUILD)/ \
-		$(BUILD)/corpus $(BUILD)/seeds
+	$(BUILD)/fuzz_parser -max_total_time=$(FUZZ_SECONDS) -max_len=$(FUZZ_MAX_LEN) -print_final_stats=1 \
+		-artifact_prefix=$(BUILD)/ $(BUILD)/corpus fuzz/corpus $(BUILD)/seeds
+
+fuzz-regress: $(BUILD)/fuzz_parser
+	$(BUILD)/fuzz_parser $(sort $(wildcard fuzz/corpus/*.bin))
 
 gen:
 	$(PYTHON) tools/gen_config.py
