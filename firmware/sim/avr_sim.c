@@ -6,8 +6,8 @@
  *
  *   avr_sim [--csv FILE] [--pty-link PATH] [--eeprom FILE] [--speed X] [--seconds S] ELF
  *
- * Prints "PTY <path>" on stdout once the chip runs. SIGUSR1 resets the chip (RAM lost, EEPROM
- * kept: the reset-during-upload fault); SIGTERM/SIGINT stop it, writing the EEPROM file back.
+ * Prints "PTY <path>" on stdout once the chip runs. SIGUSR1 resets the chip as a brown-out does
+ * (RAM lost, EEPROM kept, BORF set in MCUSR); SIGTERM/SIGINT stop it, writing the EEPROM file back.
  * --speed 1 paces emulated time to the wall clock (upload timing), 0 (default) runs flat out. */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -29,6 +29,7 @@
 #include <sim_avr.h>
 #include <sim_elf.h>
 #include <sim_irq.h>
+#include <sim_regbit.h>
 
 #define FREQ 16000000UL
 #define POLL_CYCLES 800          /* 50 µs of emulated time between pty polls */
@@ -129,6 +130,21 @@ static double now_s(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* --speed: hold emulated time to the wall clock x speed. The CPU may jump up to about 1 ms of
+ * emulated time per step while it sleeps, so nap as long as it is ahead (0.2 ms at a time, polling
+ * the pty in between), not one nap per poll. */
+static void pace(double t0, uint64_t c0, double speed, avr_irq_t *uart_in)
+{
+    for (;;) {
+        double ahead = (double)(avr->cycle - c0) / FREQ / speed - (now_s() - t0);
+        if (ahead <= 0.0002 || stop_flag)
+            return;
+        struct timespec ts = {0, (long)((ahead < 0.0004 ? ahead : 0.0002) * 1e9)};
+        nanosleep(&ts, NULL);
+        pump_pty(uart_in);
+    }
 }
 
 static void usage(void)
@@ -263,19 +279,15 @@ int main(int argc, char **argv)
             in_len = 0;
             xon = 0;
             avr_reset(avr);
+            avr_regbit_set(avr, avr->reset_flags.borf);   /* the fault modelled: a brown-out */
             fprintf(stderr, "avr_sim: reset at cycle %llu\n", (unsigned long long)avr->cycle);
         }
         if (csv && avr->cycle >= next_flush) {
             next_flush = avr->cycle + FLUSH_CYCLES;
             fflush(csv);
         }
-        if (speed > 0) {
-            double ahead = (double)(avr->cycle - c0) / FREQ / speed - (now_s() - t0);
-            if (ahead > 0.0002) {   /* short naps: the pty is polled again within 0.2 ms */
-                struct timespec ts = {0, (long)(ahead > 0.0002 ? 200000 : ahead * 1e9)};
-                nanosleep(&ts, NULL);
-            }
-        }
+        if (speed > 0)
+            pace(t0, c0, speed, uart_in);
     }
     if (csv)
         fclose(csv);
