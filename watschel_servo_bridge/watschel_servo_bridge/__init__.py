@@ -7,10 +7,11 @@ from .bridge import (
                      NoAnswerError,
                      PlayAck,
                      PortError,
+                     PortInUseError,
                      SequenceRejected,
                      WireSequence,
                      to_wire,
 )
 
-__all__ = ["Bridge", "BridgeError", "CapacityError", "NakError", "NoAnswerError", "PlayAck", "PortError",
+__all__ = ["Bridge", "BridgeError", "CapacityError", "NakError", "NoAnswerError", "PlayAck", "PortError", "PortInUseError",
            "SequenceRejected", "WireSequence", "to_wire"]

@@ -4,12 +4,14 @@
         seq_id = b.upload(seq)                 # windowed chunks, each ACKed, retried on loss
         b.play(seq_id, repeat=4)
 
-Radians become integer µs through config/servos.yaml (watschel_ik.config.ServoCalibration);
+Radians become integer µs through config/servos.yaml (watschel_core.config.ServoCalibration);
 times become integer ms. Everything that can be checked before sending is checked here.
 """
 from __future__ import annotations
 
+import errno
 import itertools
+import secrets
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -17,7 +19,16 @@ from dataclasses import dataclass
 import numpy as np
 import serial
 
+from watschel_core.config import load_servos
+from watschel_core.numbers import number
+
 from . import protocol as P
+
+# Accepted ranges of the link settings (watschel_core.numbers.number() keywords), for the Bridge, the
+# CLI options and the node parameters alike.
+BAUD = {"low": 1, "high": 921600}
+TIMEOUT = {"low": 0, "low_open": True, "high": 60}     # s per request
+RETRIES = {"low": 0, "high": 100}
 
 
 class BridgeError(Exception):
@@ -26,6 +37,10 @@ class BridgeError(Exception):
 
 class PortError(BridgeError):
     """The serial port is missing, cannot be opened, or went away."""
+
+
+class PortInUseError(PortError):
+    """Another program holds the port (it is opened exclusively: two clients would mix their frames)."""
 
 
 class NoAnswerError(BridgeError):
@@ -67,7 +82,6 @@ class PlayAck:
 def to_wire(seq, calibration=None, info: P.Info | None = None) -> WireSequence:
     """KeyframeSequence -> WireSequence; SequenceRejected/CapacityError name the keyframe and joint."""
     if calibration is None:
-        from watschel_core.config import load_servos
         calibration = load_servos()
     times = np.asarray(seq.times, dtype=float)
     n = len(times)
@@ -107,22 +121,21 @@ class Bridge:
     def __init__(self, port: str, baud: int = 115200, timeout: float = 0.5, retries: int = 3,
                  calibration=None, window: int = 4, check_limits: bool = True, boot_time: float = 2.5):
         """boot_time: how long open() keeps saying HELLO; opening the port of a Nano/Uno resets it
-        (DTR) and its bootloader runs for up to about 2 s before the firmware answers."""
-        if timeout <= 0:
-            raise ValueError(f"timeout must be > 0 s, got {timeout}")
-        if retries < 0:
-            raise ValueError(f"retries must be >= 0, got {retries}")
-        if not 1 <= window <= 16:
-            raise ValueError(f"window must be 1..16 chunks, got {window}")
-        self.port, self.baud, self.timeout, self.retries, self.window = port, baud, timeout, retries, window
-        self.boot_time = boot_time
+        (DTR) and its bootloader runs for up to about 2 s before the firmware answers.
+        Bad numbers raise ValueError naming the argument and its range (BAUD, TIMEOUT, RETRIES)."""
+        self.port = port
+        self.baud = number(baud, "baud", integer=True, **BAUD)
+        self.timeout = number(timeout, "timeout", **TIMEOUT)
+        self.retries = number(retries, "retries", integer=True, **RETRIES)
+        self.window = number(window, "window", integer=True, low=1, high=16)
+        self.boot_time = number(boot_time, "boot_time", low=0, high=60)
         self.calibration = calibration
         self.check_limits = check_limits
         self.ser = None
         self.info: P.Info | None = None
         self.decoder = P.FrameDecoder()
         self._tags = itertools.cycle(range(1, 256))
-        self._seq_ids = itertools.count(int(time.time()) & 0x7FFF)
+        self._last_id = 0
         self._pending: list = []
         self.bytes_sent = 0
         self.bytes_received = 0
@@ -130,9 +143,14 @@ class Bridge:
 
     # --- connection ---
     def open(self) -> P.Info:
+        """Open the port exclusively (PortInUseError if another program has it) and handshake."""
         try:
-            self.ser = serial.Serial(self.port, self.baud, timeout=self.timeout, write_timeout=5 * self.timeout)
+            self.ser = serial.Serial(self.port, self.baud, timeout=self.timeout, write_timeout=5 * self.timeout,
+                                     exclusive=True)
         except (serial.SerialException, OSError) as e:
+            if getattr(e, "errno", None) in (errno.EAGAIN, errno.EWOULDBLOCK) or "exclusively lock" in str(e):
+                raise PortInUseError(f"port {self.port} is in use by another program (a servo_bridge_node or "
+                                     f"another watschel-bridge)") from None
             raise PortError(f"cannot open serial port {self.port}: {e}") from None
         self.ser.reset_input_buffer()
         self.decoder = P.FrameDecoder()
@@ -182,7 +200,6 @@ class Bridge:
 
     def _calibration(self):
         if self.calibration is None:
-            from watschel_core.config import load_servos
             self.calibration = load_servos()
         return self.calibration
 
@@ -249,25 +266,25 @@ class Bridge:
         return P.Status.decode(f.payload)
 
     def play(self, seq_id: int, repeat: int = 1) -> PlayAck:
-        f = self._ack(self.request(P.Msg.PLAY, P.encode_play(seq_id, repeat)), P.Msg.PLAY, 9)
+        f = self._ack(self.request(P.Msg.PLAY, P.encode_play(seq_id, repeat)), P.Msg.PLAY, P.ACK_PLAY_LEN)
         start, duration = np.frombuffer(f[1:], dtype="<u4")
         return PlayAck(seq_id, int(start), int(duration))
 
     def stop(self) -> int:
         """Hold the current pose; returns the last servo frame of the movement."""
-        f = self._ack(self.request(P.Msg.STOP), P.Msg.STOP, 5)
+        f = self._ack(self.request(P.Msg.STOP), P.Msg.STOP, P.ACK_STOP_LEN)
         return int(np.frombuffer(f[1:], dtype="<u4")[0])
 
     def save(self, autoplay: bool = True, repeat: int = 0) -> int:
         """Store the sequence in EEPROM (plays at boot when autoplay); returns bytes written."""
         f = self._ack(self.request(P.Msg.SAVE, P.encode_save(autoplay, repeat), timeout=max(5.0, self.timeout)),
-                      P.Msg.SAVE, 3)
+                      P.Msg.SAVE, P.ACK_SAVE_LEN)
         return int(f[1] | f[2] << 8)
 
     def erase(self) -> None:
         """Invalidate the EEPROM copy (no playback at boot)."""
         self._ack(self.request(P.Msg.SAVE, P.encode_save(erase=True), timeout=max(5.0, self.timeout)),
-                  P.Msg.SAVE, 3)
+                  P.Msg.SAVE, P.ACK_SAVE_LEN)
 
     @staticmethod
     def _ack(f: P.Frame, req: int, n: int) -> bytes:
@@ -275,12 +292,24 @@ class Bridge:
             raise BridgeError(f"{P.Msg(req).name} answered with message 0x{f.type:02x} {f.payload.hex()}")
         return f.payload
 
+    def new_id(self) -> int:
+        """A sequence id for the next upload: random in 1..65535, never the previous one of this bridge.
+        Two uploads rarely share an id (1 in 65535), and when they do the firmware still commits only
+        the upload it took whole (the whole-sequence CRC is compared, docs/protocol.md)."""
+        while True:
+            i = 1 + secrets.randbelow(0xFFFF)
+            if i != self._last_id:
+                self._last_id = i
+                return i
+
     def upload(self, seq, seq_id: int | None = None) -> int:
         """Upload a KeyframeSequence (or WireSequence); returns its id once the firmware committed it.
 
         Chunks go out `window` at a time; each is ACKed with the count the firmware holds. A lost or
         corrupted chunk (NAK BAD_INDEX or silence) restarts from what the firmware has, up to
         `retries` times. Refusals of the content (limits, times, capacity) raise NakError at once.
+        The upload succeeds only when every chunk was ACKed (for this id) and the last ACK commits:
+        a commit while an earlier chunk went unanswered starts the upload again from keyframe 0.
         """
         if self.info is None:
             raise PortError("bridge is not open")
@@ -289,42 +318,62 @@ class Bridge:
         if n > self.info.capacity:
             raise CapacityError(f"sequence has {n} keyframes; the firmware stores at most {self.info.capacity}")
         if seq_id is None:
-            seq_id = next(self._seq_ids) & 0xFFFF
+            seq_id = self.new_id()
         chunk = min(P.MAX_CHUNK, self.info.max_chunk)
         payloads = P.upload_payloads(seq_id, wire.times_ms, wire.pulses, chunk)
-        self._pending = []
-        confirmed, nxt, failures = 0, 0, 0
-        inflight: deque = deque()
+        return _Upload(self, seq_id, n, payloads, chunk).run()
 
-        def restart(at_keyframe: int, why: str):
-            nonlocal nxt, failures, confirmed
-            failures += 1
-            confirmed = at_keyframe
-            if failures > self.retries:
-                raise NoAnswerError(f"upload of sequence {seq_id} to {self.port} failed {failures} times "
-                                    f"(last: {why}); the firmware holds {confirmed} of {n} keyframes")
-            self.resends += 1
-            inflight.clear()
-            nxt = at_keyframe // chunk
 
+class _Upload:
+    """One windowed upload: chunks in flight, the ACKs seen, restarts (Bridge.upload)."""
+
+    def __init__(self, bridge: Bridge, seq_id: int, n: int, payloads: list, chunk: int):
+        self.b, self.seq_id, self.n, self.payloads, self.chunk = bridge, seq_id, n, payloads, chunk
+        self.confirmed = self.next = self.failures = 0
+        self.inflight: deque = deque()
+        self.acked: set = set()      # chunks whose own ACK came
+
+    def restart(self, at_keyframe: int, why: str) -> None:
+        b = self.b
+        self.failures += 1
+        self.confirmed = at_keyframe
+        if self.failures > b.retries:
+            raise NoAnswerError(f"upload of sequence {self.seq_id} to {b.port} failed {self.failures} times "
+                                f"(last: {why}); the firmware holds {self.confirmed} of {self.n} keyframes")
+        b.resends += 1
+        self.inflight.clear()
+        self.next = at_keyframe // self.chunk
+        if at_keyframe == 0:
+            self.acked.clear()
+
+    def run(self) -> int:
+        b = self.b
+        b._pending = []
         while True:
-            while len(inflight) < self.window and nxt < len(payloads):
-                inflight.append((self._send(P.Msg.UPLOAD, payloads[nxt]), nxt))
-                nxt += 1
-            f = self._receive({t for t, _ in inflight}, time.monotonic() + self.timeout)
+            while len(self.inflight) < b.window and self.next < len(self.payloads):
+                self.inflight.append((b._send(P.Msg.UPLOAD, self.payloads[self.next]), self.next))
+                self.next += 1
+            f = b._receive({t for t, _ in self.inflight}, time.monotonic() + b.timeout)
             if f is None:
-                restart(confirmed, "timeout")
+                self.restart(self.confirmed, "timeout")
                 continue
-            while inflight and inflight[0][0] != f.tag:
-                inflight.popleft()
-            inflight.popleft()
+            while self.inflight and self.inflight[0][0] != f.tag:
+                self.inflight.popleft()   # their replies were lost
+            _, k = self.inflight.popleft()
             if f.type == P.Msg.NAK:
                 nak = P.Nak.decode(f.payload)
                 if nak.code == P.Err.BAD_INDEX:
-                    restart(nak.detail, nak.reason)
+                    self.restart(nak.detail, nak.reason)
                     continue
                 raise NakError(nak)
-            p = self._ack(f, P.Msg.UPLOAD, 6)
-            confirmed = max(confirmed, int(p[3] | p[4] << 8))
-            if p[5]:
-                return seq_id
+            p = b._ack(f, P.Msg.UPLOAD, P.ACK_UPLOAD_LEN)
+            sid, received, committed = int(p[1] | p[2] << 8), int(p[3] | p[4] << 8), p[5]
+            if sid != self.seq_id:
+                raise BridgeError(f"UPLOAD of sequence {self.seq_id} answered for sequence {sid}")
+            self.acked.add(k)
+            self.confirmed = max(self.confirmed, received)
+            if committed:
+                if received == self.n and len(self.acked) == len(self.payloads):
+                    return self.seq_id
+                self.restart(0, f"commit of sequence {self.seq_id} while chunks "
+                                f"{sorted(set(range(len(self.payloads))) - self.acked)} went unanswered")
