@@ -89,9 +89,9 @@ def scaled_spec(length: float, mass: float, scale_gravity: bool) -> mujoco.MjSpe
     difference in the results is numerical. Torques scale with mass x length^2 (x gravity/length when
     gravity is kept, which the paper's servo gains cannot know; we scale them as for similarity).
     """
-    from watschel_sim.model import build_spec
+    from watschel_sim.model import load_spec
 
-    spec = build_spec()
+    spec = load_spec()
     L, M = length, mass
     torque = M * L * L
     for b in spec.bodies:

@@ -4,30 +4,80 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+import yaml
 
-from watschel_core.config import load_geometry
+from watschel_core.config import ConfigError, config_dir, load_geometry
 from watschel_core.sequence import KeyframeSequence
-from watschel_sim.description import load_feet
-from watschel_sim.model import FREE_JOINT, build_model, build_spec, hinge_map
+from watschel_sim.description import URDF_NAME, description_dir, load_feet, load_parts
+from watschel_sim.mjcf import robot_spec
+from watschel_sim.model import FREE_JOINT, TWIN_FILE, hinge_map, load_spec, load_twin_config, lowest_sole_point, scene_path
 from watschel_sim.twin import Twin
 
 ROOT = Path(__file__).resolve().parents[1]
-DESIGNS = sorted(load_feet().designs)
+FEET = load_feet()
+DESIGNS = sorted(FEET.designs)
 G = load_geometry()
+NAMES = ("names", "paths", "mesh_pathadr")  # where a file's model name and folder show; not physics
 
 
-def test_scene_xml_matches_the_in_memory_model():
-    disk = mujoco.MjModel.from_xml_path(str(ROOT / "urdf" / "scene.xml"))
-    mem = build_model()
-    for attr in ("nbody", "njnt", "ngeom", "neq", "nu", "nsensor", "nkey", "nmesh"):
-        assert getattr(disk, attr) == getattr(mem, attr), attr
-    for attr in ("body_mass", "body_inertia", "geom_friction", "geom_solref", "eq_data", "eq_solref",
-                 "actuator_gainprm", "actuator_forcerange", "dof_armature", "key_qpos", "jnt_range"):
-        np.testing.assert_allclose(getattr(disk, attr), getattr(mem, attr), rtol=1e-5, atol=1e-9, err_msg=attr)
-    assert disk.opt.timestep == mem.opt.timestep
-    names = [disk.actuator(k).name for k in range(disk.nu)]
-    assert names == [f"{j}_act" for j in G.joint_names]
-    assert disk.neq == 12  # six mimic joints per leg
+def _numbers(model: mujoco.MjModel) -> dict:
+    """Every numeric array of a compiled model and every scalar of its options, names left out."""
+    out = {k: getattr(model, k) for k in dir(model) if not k.startswith(("_", "name_")) and k not in NAMES
+           and isinstance(getattr(model, k), np.ndarray)}
+    for group in ("opt", "stat", "vis.global_", "vis.map", "vis.headlight"):
+        obj = model
+        for part in group.split("."):
+            obj = getattr(obj, part)
+        out.update({f"{group}.{k}": np.asarray(getattr(obj, k)) for k in dir(obj) if not k.startswith("_")
+                    and isinstance(getattr(obj, k), (int, float, np.ndarray))})
+    return out
+
+
+def _assert_same_model(a: mujoco.MjModel, b: mujoco.MjModel) -> None:
+    na, nb = _numbers(a), _numbers(b)
+    assert na.keys() == nb.keys()
+    differ = [k for k in na if na[k].shape != nb[k].shape or not np.array_equal(na[k], nb[k], equal_nan=True)]
+    assert not differ, f"models differ in {differ}"
+
+
+@pytest.mark.parametrize("foot", DESIGNS)
+def test_each_designs_mjcf_is_the_generated_model_bit_for_bit(foot):
+    """The file the twin loads is exactly what the generator builds: every number survives the MJCF text."""
+    parts = load_parts()
+    built = robot_spec(FEET[foot], load_twin_config(), G, parts, description_dir() / URDF_NAME).compile()
+    folder = description_dir() if foot == FEET.default else description_dir() / "feet"
+    name = "watschel.xml" if foot == FEET.default else f"{foot}.xml"
+    _assert_same_model(mujoco.MjModel.from_xml_path(str(folder / name)), built)
+
+
+def test_scenes_hold_the_robot_the_floor_and_a_servo_per_joint():
+    for foot in DESIGNS:
+        model = load_spec(foot).compile()
+        assert [model.actuator(k).name for k in range(model.nu)] == [f"{j}_act" for j in G.joint_names]
+        assert model.neq == 12  # six mimic joints per leg
+        assert model.geom("floor").id == 0 and model.nkey == 1
+        meshes = {model.mesh(model.geom_dataid[model.geom(f"{side}_foot_collision").id]).name for side in ("right", "left")}
+        assert meshes == {f"right_foot_{foot}", f"left_foot_{foot}"}
+        friction = model.geom_friction[model.geom("right_foot_collision").id]
+        np.testing.assert_array_equal(friction, FEET[foot].friction)
+    assert scene_path() == description_dir() / "scene.xml"
+
+
+def test_a_config_given_to_the_twin_is_applied_to_the_loaded_model():
+    cfg = load_twin_config()
+    _assert_same_model(Twin(config=cfg).model, Twin().model)  # the files hold twin.yaml's physics
+    other = Twin(config=type(cfg)(**{**cfg.__dict__, "timestep": 0.0005, "kp": 2.0}))
+    assert other.model.opt.timestep == 0.0005 and other.model.actuator_gainprm[0, 0] == 2.0
+    assert other.max_step == pytest.approx(G.max_speed * 0.0005)
+
+
+def test_unknown_or_missing_designs_are_one_clear_error(tmp_path, monkeypatch):
+    with pytest.raises(ConfigError, match="unknown foot design 'steel'"):
+        Twin("steel")
+    (tmp_path / "parts.yaml").write_text((description_dir() / "parts.yaml").read_text())
+    monkeypatch.setenv("WATSCHEL_DESCRIPTION_DIR", str(tmp_path))
+    with pytest.raises(ConfigError, match="scene.xml: missing; run urdf/generate.py"):
+        Twin()
 
 
 def _random_sequence(rng, n=20, dt=0.1):
@@ -70,14 +120,12 @@ def test_standing_keyframe_stands_for_ten_seconds_with_feet_flat():
 
 def test_reset_puts_the_lowest_sole_point_on_the_floor():
     twin = Twin()
-    from watschel_sim.model import lowest_sole_point
-
     assert lowest_sole_point(twin.model, twin.data) == pytest.approx(0.0, abs=1e-9)
 
 
 def _fixed_base_twin(obstacle=None):
     """The twin with the hip bolted 0.3 m above the floor (servo identification rig)."""
-    spec = build_spec()
+    spec = load_spec()
     spec.delete(spec.joint(FREE_JOINT))
     spec.delete(spec.key("stand"))
     spec.body("base_link").pos = [0, 0, 0.3]
@@ -153,17 +201,14 @@ def test_invalid_sequence_is_rejected_before_playing():
 
 
 def test_twin_yaml_rejections_name_the_key(tmp_path):
-    import yaml
-
-    from watschel_core.config import ConfigError
-    from watschel_sim.model import load_twin_config, twin_config_path
-
-    base = yaml.safe_load(twin_config_path().read_text())
+    base = yaml.safe_load((config_dir() / TWIN_FILE).read_text())
     cases = [(("physics", "integrator"), "leapfrog", "'physics.integrator' is 'leapfrog'"),
              (("physics", "cone"), "round", "'physics.cone' is 'round'"),
              (("physics", "equality_solref"), [0.001, 1.0], "must be >= 2 timesteps"),
              (("servo", "kp"), -3.0, "'servo.kp' must be > 0"),
-             (("standing", "alpha"), "lean", "'standing.alpha' must be a finite number")]
+             (("standing", "alpha"), "lean", "'standing.alpha' must be a finite number"),
+             (("physics", "equality_solimp"), [0.99, 0.999, float("nan"), 0.5, 2],
+              "'physics.equality_solimp[2]' must be a finite number")]
     for (section, key), value, message in cases:
         data = yaml.safe_load(yaml.safe_dump(base))
         data[section][key] = value

@@ -10,7 +10,7 @@ from stl import mesh as stl_mesh
 from watschel_core.config import ConfigError, load_geometry
 from watschel_ik.kinematics import forward
 from watschel_sim import description as D
-from watschel_sim.model import write_mjcf
+from watschel_sim.mjcf import write_mjcf
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "urdf" / "watschel.urdf"
@@ -32,6 +32,7 @@ def test_committed_files_are_the_generator_output(tmp_path):
     committed = ROOT / "urdf"
     names = sorted(p.relative_to(tmp_path).as_posix() for p in written)
     have = sorted([p.relative_to(committed).as_posix() for p in (committed / "meshes").glob("*.stl")]
+                  + [p.relative_to(committed).as_posix() for p in (committed / "feet").glob("*.xml")]
                   + [n for n in ("watschel.urdf", "watschel.xml", "scene.xml") if (committed / n).exists()])
     assert names == have, "urdf/ differs from the generator's file list: run urdf/generate.py"
     for rel in names:

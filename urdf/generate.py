@@ -1,16 +1,15 @@
 #!/usr/bin/env python3
-"""Regenerate urdf/watschel.urdf, urdf/meshes/*.stl and the MJCF (watschel.xml, scene.xml).
+"""Regenerate urdf/watschel.urdf, urdf/meshes/*.stl and the MJCF (watschel.xml, scene.xml, feet/).
 
-One geometry source: config/watschel.yaml, config/feet.yaml and urdf/parts.yaml.
+One geometry source: config/watschel.yaml, config/feet.yaml, config/twin.yaml and urdf/parts.yaml.
 Usage: .venv/bin/python urdf/generate.py [--out DIR]   (default: this folder)
 """
 import argparse
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "watschel_sim"))
-
-from watschel_sim.description import generate  # noqa: E402
+from watschel_sim.description import generate
+from watschel_sim.mjcf import write_mjcf
 
 
 def main(argv=None) -> int:
@@ -20,8 +19,6 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     files = generate(args.out)
     if not args.no_mjcf:
-        from watschel_sim.model import write_mjcf
-
         files += write_mjcf(args.out)
     for f in files:
         print(f)

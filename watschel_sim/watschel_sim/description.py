@@ -20,7 +20,6 @@ so foot_i - hip_end_i = (l_i1 sin δ_i1 + l_i2 sin δ_i2, 0, -(l_i1 cos δ_i1 + 
 """
 from __future__ import annotations
 
-import math
 import os
 import struct
 import xml.etree.ElementTree as ET
@@ -31,6 +30,7 @@ import numpy as np
 from stl import mesh as stl_mesh
 
 from watschel_core.config import ConfigError, Geometry, config_dir, get, load_geometry, read_yaml
+from watschel_core.numbers import number
 from watschel_core.share import find_share
 
 SIDES = ("right", "left")            # leg index i = 1, 2
@@ -84,18 +84,13 @@ class Feet:
         return self.designs[name]
 
 
-def _vector(data, key, path, n, positive=False):
+def get_vector(data: dict, key: str, path, n: int, positive: bool = False) -> tuple:
+    """A list of n finite numbers at a dotted key (watschel_core.numbers.number() for each); errors name key[k]."""
     node = get(data, key, path, kind=list)
     if len(node) != n:
         raise ConfigError(f"{path}: '{key}' must have {n} numbers, got {len(node)}")
-    out = []
-    for k, v in enumerate(node):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ConfigError(f"{path}: '{key}[{k}]' must be a finite number, got {v!r}")
-        if positive and v <= 0:
-            raise ConfigError(f"{path}: '{key}[{k}]' must be > 0, got {v}")
-        out.append(float(v))
-    return tuple(out)
+    return tuple(number(v, f"{path}: '{key}[{k}]'", low=0 if positive else None, low_open=True, error=ConfigError)
+                 for k, v in enumerate(node))
 
 
 def load_parts(path: str | os.PathLike | None = None) -> dict:
@@ -106,17 +101,17 @@ def load_parts(path: str | os.PathLike | None = None) -> dict:
         "density": {k: get(d, f"density.{k}", path, positive=True) for k in get(d, "density", path, kind=dict)},
         "hip_depth": get(d, "hip.depth", path, positive=True),
         "hip_height": get(d, "hip.height", path, positive=True),
-        "servo_size": _vector(d, "servo.size", path, 3, positive=True),
+        "servo_size": get_vector(d, "servo.size", path, 3, positive=True),
         "link_width": get(d, "link.width", path, positive=True),
         "link_thickness": get(d, "link.thickness", path, positive=True),
         "link_overhang": get(d, "link.overhang", path, positive=True),
         "link_outboard": get(d, "link.outboard", path),
-        "bracket_size": _vector(d, "knee_bracket.size", path, 3, positive=True),
-        "support_offset": _vector(d, "support.offset", path, 3),
+        "bracket_size": get_vector(d, "knee_bracket.size", path, 3, positive=True),
+        "support_offset": get_vector(d, "support.offset", path, 3),
         "support_width": get(d, "support.width", path, positive=True),
         "support_thickness": get(d, "support.thickness", path, positive=True),
         "support_outboard": get(d, "support.outboard", path),
-        "pin_size": _vector(d, "support.pin_size", path, 3, positive=True),
+        "pin_size": get_vector(d, "support.pin_size", path, 3, positive=True),
     }
     for m in ("pla", "tpu"):
         if m not in p["density"]:
@@ -126,35 +121,35 @@ def load_parts(path: str | os.PathLike | None = None) -> dict:
     return p
 
 
+def _load_design(d: dict, name: str, path, facets: int, densities: dict | None) -> FootDesign:
+    """designs.<name> of feet.yaml, checked."""
+    k = f"designs.{name}"
+    raw = get(d, k, path, kind=dict)
+    material = get(d, f"{k}.material", path, kind=str)
+    if densities is not None and material not in densities:
+        raise ConfigError(f"{path}: '{k}.material' is '{material}', not one of {sorted(densities)} (parts.yaml)")
+    sole = {s: get(d, f"{k}.sole.{s}", path, positive=True) for s in ("length", "width", "height", "radius")}
+    offset = get(d, f"{k}.sole.offset", path)
+    reach = sole["width"] / 2 + abs(offset)
+    if sole["radius"] <= reach:
+        raise ConfigError(f"{path}: '{k}.sole.radius' ({sole['radius']}) must exceed width/2 + |offset| "
+                          f"({reach}) so the arc spans the sole")
+    solimp = get_vector(d, f"{k}.contact.solimp", path, 5)
+    if not (0 < solimp[0] < 1 and 0 < solimp[1] < 1 and solimp[2] > 0):
+        raise ConfigError(f"{path}: '{k}.contact.solimp' needs 0 < d0, dwidth < 1 and width > 0, got {solimp}")
+    return FootDesign(name=name, description=str(raw.get("description", "")), material=material,
+                      surface=get(d, f"{k}.surface", path, kind=str), offset=offset,
+                      friction=get_vector(d, f"{k}.contact.friction", path, 3, positive=True),
+                      solref=get_vector(d, f"{k}.contact.solref", path, 2, positive=True),
+                      solimp=solimp, facets=facets, **sole)
+
+
 def load_feet(path: str | os.PathLike | None = None, densities: dict | None = None) -> Feet:
     """config/feet.yaml; errors name the file, the design and the key."""
     path = Path(path) if path is not None else config_dir() / FEET_FILE
     d = read_yaml(path)
-    facets = get(d, "facets", path, kind=int, positive=True)
-    if facets < 2:
-        raise ConfigError(f"{path}: 'facets' must be >= 2, got {facets}")
-    designs = {}
-    for name, raw in get(d, "designs", path, kind=dict).items():
-        k = f"designs.{name}"
-        if not isinstance(raw, dict):
-            raise ConfigError(f"{path}: '{k}' must be a mapping")
-        material = get(d, f"{k}.material", path, kind=str)
-        if densities is not None and material not in densities:
-            raise ConfigError(f"{path}: '{k}.material' is '{material}', not one of {sorted(densities)} (parts.yaml)")
-        sole = {s: get(d, f"{k}.sole.{s}", path, positive=True) for s in ("length", "width", "height", "radius")}
-        offset = get(d, f"{k}.sole.offset", path)
-        reach = sole["width"] / 2 + abs(offset)
-        if sole["radius"] <= reach:
-            raise ConfigError(f"{path}: '{k}.sole.radius' ({sole['radius']}) must exceed width/2 + |offset| "
-                              f"({reach}) so the arc spans the sole")
-        fr = _vector(d, f"{k}.contact.friction", path, 3, positive=True)
-        solref = _vector(d, f"{k}.contact.solref", path, 2, positive=True)
-        solimp = _vector(d, f"{k}.contact.solimp", path, 5)
-        if not (0 < solimp[0] < 1 and 0 < solimp[1] < 1 and solimp[2] > 0):
-            raise ConfigError(f"{path}: '{k}.contact.solimp' needs 0 < d0, dwidth < 1 and width > 0, got {solimp}")
-        designs[name] = FootDesign(name=name, description=str(raw.get("description", "")), material=material,
-                                   surface=get(d, f"{k}.surface", path, kind=str), offset=offset,
-                                   friction=fr, solref=solref, solimp=solimp, facets=facets, **sole)
+    facets = number(get(d, "facets", path, kind=int), f"{path}: 'facets'", low=2, integer=True, error=ConfigError)
+    designs = {name: _load_design(d, name, path, facets, densities) for name in get(d, "designs", path, kind=dict)}
     if not designs:
         raise ConfigError(f"{path}: 'designs' is empty")
     default = get(d, "default", path, kind=str)

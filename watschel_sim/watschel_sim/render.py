@@ -10,6 +10,7 @@ import os
 import subprocess
 import sys
 
+import imageio.v2 as imageio
 import numpy as np
 
 _PROBE = "import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free()"
@@ -51,23 +52,10 @@ def select_gl() -> str:
     return backend
 
 
-def qpos_of(twin, run, k: int) -> np.ndarray:
-    """Full qpos of recorded step k (free joint from base pose, every hinge joint)."""
-    from .model import FREE_JOINT
-
-    m = twin.model
-    qpos = m.qpos0.copy()
-    a = m.jnt_qposadr[m.joint(FREE_JOINT).id]
-    qpos[a:a + 3] = run.base_pos[k]
-    qpos[a + 3:a + 7] = run.base_quat[k]
-    qpos[twin.hinge_qadr] = run.hinges[k]
-    return qpos
-
-
 def render_frames(twin, run, fps: float = 30.0, width: int = 640, height: int = 480, distance: float = 0.4,
                   azimuth: float = 135.0, elevation: float = -15.0, show_gcom: bool = True):
     """Yield (time, RGB frame) at `fps` from a recorded Run; the camera follows the CoM."""
-    import mujoco
+    import mujoco  # here, not at the top: select_gl() must set MUJOCO_GL before mujoco is first imported
 
     m = twin.model
     d = mujoco.MjData(m)
@@ -80,7 +68,7 @@ def render_frames(twin, run, fps: float = 30.0, width: int = 640, height: int = 
     renderer = mujoco.Renderer(m, height=height, width=width)
     try:
         for k in range(0, len(run.time), stride):
-            d.qpos[:] = qpos_of(twin, run, k)
+            d.qpos[:] = twin.recorded_qpos(run, k)
             mujoco.mj_forward(m, d)
             cam.lookat[:] = [run.gcom[k, 0], run.gcom[k, 1], 0.05]
             renderer.update_scene(d, camera=cam, scene_option=opt)
@@ -98,8 +86,6 @@ def render_frames(twin, run, fps: float = 30.0, width: int = 640, height: int = 
 def write_video(twin, run, mp4: str | os.PathLike | None, png: str | os.PathLike | None = None,
                 png_time: float | None = None, fps: float = 30.0, width: int = 640, height: int = 480) -> dict:
     """Write the run as MP4 (H.264 via imageio-ffmpeg) and one PNG frame (at png_time, default mid-run)."""
-    import imageio.v2 as imageio
-
     want = run.duration / 2 if png_time is None else png_time
     best, best_dt, n = None, np.inf, 0
     writer = imageio.get_writer(str(mp4), fps=fps, codec="libx264", quality=7, macro_block_size=16) if mp4 else None

@@ -6,6 +6,8 @@
     run = twin.play(load_gait("config/gaits/paper.yaml").joint_sequence("sim"))
     run.gcom, run.fell, run.summary()
 
+The model is the generated MJCF of the foot design (urdf/scene.xml, urdf/feet/scene_<design>.xml;
+watschel_sim.model.load_spec): building a Twin reads a file and compiles it, nothing is rebuilt.
 Servo targets are exactly `KeyframeSequence.sample(t)`; the servo model then limits the target's
 rate to max_speed (50 deg/s, config/watschel.yaml) and the actuator force to max_torque (0.2 N m).
 Stepping runs in C (mujoco.rollout) in chunks, so a run is fast and a fall or blow-up ends it early.
@@ -22,7 +24,8 @@ from mujoco import rollout
 
 from watschel_core.config import Geometry, load_geometry
 
-from .model import TwinConfig, build_spec, hinge_map, load_twin_config, stand_qpos, standing_joints
+from .description import load_feet
+from .model import TwinConfig, apply_config, free_joint_qpos, hinge_map, load_spec, load_twin_config, stand_qpos, standing_joints
 
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
@@ -97,26 +100,34 @@ def tilt_of(quat) -> np.ndarray:
 
 
 class Twin:
-    """The twin of one foot design. Headless; `model`/`data` are plain MuJoCo objects."""
+    """The twin of one foot design. Headless; `model`/`data` are plain MuJoCo objects.
+
+    foot: a design of config/feet.yaml (default: its `default`); its generated scene is loaded.
+    config: twin.yaml's parameters (default: config/twin.yaml, which the files were generated from);
+        one given here is applied to the loaded model (watschel_sim.model.apply_config).
+    geometry: the robot sequences are checked against, and its servo speed limit.
+    spec: an MjSpec to compile instead (e.g. `load_spec()` edited into a fixed-base rig).
+    """
 
     def __init__(self, foot: str | None = None, config: TwinConfig | None = None,
                  geometry: Geometry | None = None, spec: mujoco.MjSpec | None = None):
         self.config = config or load_twin_config()
         self.geometry = geometry or load_geometry()
-        self.spec = spec or build_spec(foot, scene=True, config=self.config, geometry=self.geometry)
+        self.foot = foot or load_feet().default
+        if spec is None:
+            spec = load_spec(self.foot)
+            if config is not None:
+                apply_config(spec, config, self.geometry)
+        self.spec = spec
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
-        if foot is None:
-            from .description import load_feet
-
-            foot = load_feet().default
-        self.foot = foot
         self.joint_names = list(self.geometry.joint_names)
         m = self.model
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in self.joint_names])
         self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in self.joint_names])
         self._act = np.array([m.actuator(f"{n}_act").id for n in self.joint_names])
         self.hinge_names, self.hinge_qadr, _ = hinge_map(m)
+        self.base_qadr = free_joint_qpos(m)  # None for a fixed-base spec
         self._sens = {m.sensor(k).name: slice(m.sensor_adr[k], m.sensor_adr[k] + m.sensor_dim[k])
                       for k in range(m.nsensor)}
         self._nstate = mujoco.mj_stateSize(m, STATE)
@@ -154,6 +165,16 @@ class Twin:
     def hinge_velocities(self) -> np.ndarray:
         m = self.model
         return np.array([self.data.qvel[m.jnt_dofadr[m.joint(n).id]] for n in self.hinge_names])
+
+    def recorded_qpos(self, run: Run, k: int) -> np.ndarray:
+        """Full qpos of a run's recorded step k (hip pose and every hinge joint), e.g. to render it."""
+        qpos = self.model.qpos0.copy()
+        if self.base_qadr is not None:
+            a = self.base_qadr
+            qpos[a:a + 3] = run.base_pos[k]
+            qpos[a + 3:a + 7] = run.base_quat[k]
+        qpos[self.hinge_qadr] = run.hinges[k]
+        return qpos
 
     def sensor(self, name: str) -> np.ndarray:
         return self.data.sensordata[self._sens[name]].copy()

@@ -1,6 +1,9 @@
 # Parameters of the MuJoCo twin (watschel_sim). SI units, MuJoCo 4.0.1.
 # Geometry, masses, joint limits and the servo's 0.2 N m / 50 deg/s come from config/watschel.yaml,
 # contact parameters per foot design from config/feet.yaml; this file holds only what the twin adds.
+# urdf/generate.py writes these values into the MuJoCo model (urdf/watschel.xml, urdf/scene.xml,
+# urdf/feet/): after editing, regenerate (tests/test_urdf.py fails on stale files). `standing` and
+# the fall thresholds are also read at run time (watschel_sim.model.load_twin_config).
 physics:
   timestep: 0.001        # s; 1 ms resolves the 0.1 s "slide back" segments and the foot impacts
   integrator: implicitfast
