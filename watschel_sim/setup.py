@@ -11,10 +11,11 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["config/twin.yaml"]),
-        # The generated robot description (urdf/generate.py): URDF, MJCF and meshes.
+        # The generated robot description (urdf/generate.py): URDF, MJCF (one variant per foot design) and
+        # meshes. config/twin.yaml is installed with the other config files by watschel_core.
         ("share/" + package_name + "/urdf", sorted(glob("../urdf/*.urdf") + glob("../urdf/*.xml")
-                                                   + glob("../urdf/*.yaml"))),
+                                                   + glob("../urdf/*.yaml") + glob("../urdf/*.md"))),
+        ("share/" + package_name + "/urdf/feet", sorted(glob("../urdf/feet/*.xml"))),
         ("share/" + package_name + "/urdf/meshes", sorted(glob("../urdf/meshes/*.stl"))),
     ],
     install_requires=["setuptools", "numpy", "pyyaml", "mujoco==4.0.1", "numpy-stl", "imageio",

@@ -257,86 +257,88 @@ class Joint:
     mimic: tuple | None = None    # (joint, multiplier)
 
 
-def _links_and_meshes(g: Geometry, parts: dict, feet: Feet):
-    """Build every link (inertials) and mesh (triangles in link frames). Returns (links, joints, meshes)."""
-    rho = parts["density"]
-    meshes: dict[str, np.ndarray] = {}
-    links: list[Link] = []
-    joints: list[Joint] = []
-    half = g.l3 / 2
-
+def _base_link(g: Geometry, parts: dict, meshes: dict) -> Link:
+    """The hip bar (masses.hip spread over its box) with the two hip servos inboard of its ends."""
     hip = box((0, 0, 0), (parts["hip_depth"], g.l3, parts["hip_height"]))
     meshes["hip.stl"] = hip
-    base_parts = [Inertial.of_mesh(hip, mass=g.masses["hip"])]
-    base_vis = [("hip.stl", "hip")]
+    inertials = [Inertial.of_mesh(hip, mass=g.masses["hip"])]
+    visuals = [("hip.stl", "hip")]
     sx, sy, sz = parts["servo_size"]
     for side in SIDES:
-        s = SIDE_SIGN[side]
-        servo = box((0, s * (half - sy / 2), 0), (sx, sy, sz))  # inboard of the hip end, shaft on the axis
+        servo = box((0, SIDE_SIGN[side] * (g.l3 / 2 - sy / 2), 0), (sx, sy, sz))  # shaft on the joint axis
         meshes[f"{side}_hip_servo.stl"] = servo
-        base_parts.append(Inertial.of_mesh(servo, mass=g.masses["servo"]))
-        base_vis.append((f"{side}_hip_servo.stl", "servo"))
-    links.append(Link("base_link", base_vis, ["hip.stl"], Inertial.combine(base_parts)))
+        inertials.append(Inertial.of_mesh(servo, mass=g.masses["servo"]))
+        visuals.append((f"{side}_hip_servo.stl", "servo"))
+    return Link("base_link", visuals, ["hip.stl"], Inertial.combine(inertials))
 
-    lengths = {"right": (g.l11, g.l12), "left": (g.l21, g.l22)}
+
+def _bar(side: str, length: float, width: float, thick: float, outboard: float, overhang: float) -> np.ndarray:
+    """A link or support bar hanging from its pivot, `overhang` past both pivots."""
+    return box((0, SIDE_SIGN[side] * outboard, -length / 2), (width, thick, length + 2 * overhang))
+
+
+def _leg_links(side: str, g: Geometry, parts: dict, feet: Feet, meshes: dict) -> list[Link]:
+    """One leg's bodies: links, knee bracket with its servo, foot (default design), support bars and pins."""
+    rho, s = parts["density"], SIDE_SIGN[side]
+    la, lb = {"right": (g.l11, g.l12), "left": (g.l21, g.l22)}[side]
+    w, t, oh, ob = parts["link_width"], parts["link_thickness"], parts["link_overhang"], parts["link_outboard"]
+    sw, st, so = parts["support_width"], parts["support_thickness"], parts["support_outboard"]
+    sx, sy, sz = parts["servo_size"]
+    pin = box((0, s * so, 0), parts["pin_size"])
+    bracket = box((0, s * (ob + t), 0), parts["bracket_size"])  # knee bracket + knee servo: one rigid body
+    kservo = box((0, -s * (sy / 2), 0), (sx, sy, sz))
+    meshes[f"{side}_knee_servo.stl"] = kservo
+    meshes[f"{side}_knee_bracket.stl"] = bracket
+    for design in feet.designs.values():  # every design's sole; the URDF uses the default one
+        meshes[f"{side}_foot_{design.name}.stl"] = prism_x(sole_profile(design, side), -design.length / 2,
+                                                          design.length / 2)
+    foot = feet[feet.default]
+    foot_mesh = f"{side}_foot_{foot.name}.stl"
+    knee = Link(f"{side}_knee_link", [(f"{side}_knee_bracket.stl", "pla"), (f"{side}_knee_servo.stl", "servo")], [],
+                Inertial.combine([Inertial.of_mesh(bracket, density=rho["pla"]),
+                                  Inertial.of_mesh(kservo, mass=g.masses["servo"])]))
+    foot_link = Link(f"{side}_foot", [(foot_mesh, "foot")], [foot_mesh],
+                     Inertial.of_mesh(meshes[foot_mesh], density=rho[foot.material]))
+
+    def printed(name, tris, material):
+        meshes[f"{name}.stl"] = tris
+        return Link(name, [(f"{name}.stl", material)], [], Inertial.of_mesh(tris, density=rho["pla"]))
+
+    return [printed(f"{side}_upper_link", _bar(side, la, w, t, ob, oh), "pla"), knee,
+            printed(f"{side}_lower_link", _bar(side, lb, w, t, ob, oh), "pla"), foot_link,
+            printed(f"{side}_upper_support", _bar(side, la, sw, st, so, oh), "support"),
+            printed(f"{side}_lower_support", _bar(side, lb, sw, st, so, oh), "support"),
+            printed(f"{side}_upper_pin", pin, "support"), printed(f"{side}_lower_pin", pin.copy(), "support")]
+
+
+def _leg_joints(side: str, g: Geometry, parts: dict) -> list[Joint]:
+    """Two servo joints and six mimic joints per leg (module docstring; paper Fig. 7)."""
+    la, lb = {"right": (g.l11, g.l12), "left": (g.l21, g.l22)}[side]
     lim = dict(zip(g.joint_names, zip(g.lower, g.upper)))
     off = np.array(parts["support_offset"])
+    hip_end = (0.0, SIDE_SIGN[side] * g.l3 / 2, 0.0)
+    hip_j, knee_j = f"{side}_hip_joint", f"{side}_knee_joint"
+    return [
+        Joint(hip_j, "base_link", f"{side}_upper_link", hip_end, limits=lim[hip_j]),
+        Joint(f"{side}_knee_parallel_joint", f"{side}_upper_link", f"{side}_knee_link", (0, 0, -la), mimic=(hip_j, -1.0)),
+        Joint(knee_j, f"{side}_knee_link", f"{side}_lower_link", (0, 0, 0), limits=lim[knee_j]),
+        Joint(f"{side}_foot_parallel_joint", f"{side}_lower_link", f"{side}_foot", (0, 0, -lb), mimic=(knee_j, -1.0)),
+        Joint(f"{side}_upper_support_joint", "base_link", f"{side}_upper_support", tuple(np.add(hip_end, off)),
+              mimic=(hip_j, 1.0)),
+        Joint(f"{side}_upper_pin_joint", f"{side}_upper_support", f"{side}_upper_pin", (0, 0, -la), mimic=(hip_j, -1.0)),
+        Joint(f"{side}_lower_support_joint", f"{side}_knee_link", f"{side}_lower_support", tuple(off),
+              mimic=(knee_j, 1.0)),
+        Joint(f"{side}_lower_pin_joint", f"{side}_lower_support", f"{side}_lower_pin", (0, 0, -lb), mimic=(knee_j, -1.0)),
+    ]
+
+
+def _links_and_meshes(g: Geometry, parts: dict, feet: Feet):
+    """Build every link (inertials) and mesh (triangles in link frames). Returns (links, joints, meshes)."""
+    meshes: dict[str, np.ndarray] = {}
+    links, joints = [_base_link(g, parts, meshes)], []
     for side in SIDES:
-        s = SIDE_SIGN[side]
-        la, lb = lengths[side]
-        w, t, oh, ob = parts["link_width"], parts["link_thickness"], parts["link_overhang"], parts["link_outboard"]
-
-        def bar(length, width, thick, outb):
-            return box((0, s * outb, -length / 2), (width, thick, length + 2 * oh))
-
-        def add(name, tris, material, density=None, mass_parts=None, collide=False):
-            fname = f"{name}.stl"
-            meshes[fname] = tris
-            inertial = Inertial.of_mesh(tris, density=density) if mass_parts is None else mass_parts
-            links.append(Link(name, [(fname, material)], [fname] if collide else [], inertial))
-
-        add(f"{side}_upper_link", bar(la, w, t, ob), "pla", rho["pla"])
-        # knee bracket + knee servo: one rigid body, parallel to the hip bar
-        bracket = box((0, s * (ob + t), 0), parts["bracket_size"])
-        kservo = box((0, -s * (sy / 2), 0), (sx, sy, sz))
-        meshes[f"{side}_knee_servo.stl"] = kservo
-        meshes[f"{side}_knee_bracket.stl"] = bracket
-        links.append(Link(f"{side}_knee_link", [(f"{side}_knee_bracket.stl", "pla"), (f"{side}_knee_servo.stl", "servo")],
-                          [], Inertial.combine([Inertial.of_mesh(bracket, density=rho["pla"]),
-                                                Inertial.of_mesh(kservo, mass=g.masses["servo"])])))
-        add(f"{side}_lower_link", bar(lb, w, t, ob), "pla", rho["pla"])
-        for design in feet.designs.values():  # every design's sole; the URDF uses the default one
-            meshes[f"{side}_foot_{design.name}.stl"] = prism_x(sole_profile(design, side), -design.length / 2,
-                                                              design.length / 2)
-        foot = feet[feet.default]
-        fname = f"{side}_foot_{foot.name}.stl"
-        links.append(Link(f"{side}_foot", [(fname, "foot")], [fname],
-                          Inertial.of_mesh(meshes[fname], density=rho[foot.material])))
-        sw, st, so = parts["support_width"], parts["support_thickness"], parts["support_outboard"]
-        add(f"{side}_upper_support", bar(la, sw, st, so), "support", rho["pla"])
-        add(f"{side}_lower_support", bar(lb, sw, st, so), "support", rho["pla"])
-        pin = box((0, s * so, 0), parts["pin_size"])
-        add(f"{side}_upper_pin", pin, "support", rho["pla"])
-        add(f"{side}_lower_pin", pin.copy(), "support", rho["pla"])
-
-        hip_end = (0.0, s * half, 0.0)
-        hip_j, knee_j = f"{side}_hip_joint", f"{side}_knee_joint"
-        joints += [
-            Joint(hip_j, "base_link", f"{side}_upper_link", hip_end, limits=lim[hip_j]),
-            Joint(f"{side}_knee_parallel_joint", f"{side}_upper_link", f"{side}_knee_link", (0, 0, -la),
-                  mimic=(hip_j, -1.0)),
-            Joint(knee_j, f"{side}_knee_link", f"{side}_lower_link", (0, 0, 0), limits=lim[knee_j]),
-            Joint(f"{side}_foot_parallel_joint", f"{side}_lower_link", f"{side}_foot", (0, 0, -lb),
-                  mimic=(knee_j, -1.0)),
-            Joint(f"{side}_upper_support_joint", "base_link", f"{side}_upper_support", tuple(np.add(hip_end, off)),
-                  mimic=(hip_j, 1.0)),
-            Joint(f"{side}_upper_pin_joint", f"{side}_upper_support", f"{side}_upper_pin", (0, 0, -la),
-                  mimic=(hip_j, -1.0)),
-            Joint(f"{side}_lower_support_joint", f"{side}_knee_link", f"{side}_lower_support", tuple(off),
-                  mimic=(knee_j, 1.0)),
-            Joint(f"{side}_lower_pin_joint", f"{side}_lower_support", f"{side}_lower_pin", (0, 0, -lb),
-                  mimic=(knee_j, -1.0)),
-        ]
+        links += _leg_links(side, g, parts, feet, meshes)
+        joints += _leg_joints(side, g, parts)
     return links, joints, meshes
 
 
