@@ -1,7 +1,9 @@
-# Foot designs of the twin (paper, section II-G and Fig. 13), read by urdf/generate.py (sole meshes,
-# masses) and watschel_sim (contact parameters). SI units. Each sole is a prism along x whose
-# cross-section is a circular arc in the y-z plane, faceted into `facets` flat faces (paper Fig. 12:
-# 10 faces), so the foot touches a flat floor along a line parallel to x.
+# Foot designs of the twin (paper, section II-G and Fig. 13), read by urdf/generate.py: sole meshes,
+# masses, and one MuJoCo model per design with its contact parameters (`default` in urdf/watschel.xml
+# and urdf/scene.xml, the others in urdf/feet/); Twin(foot=...) loads that file, so regenerate after
+# editing. SI units. Each sole is a prism along x whose cross-section is a circular arc in the y-z
+# plane, faceted into `facets` flat faces (paper Fig. 12: 10 faces), so the foot touches a flat floor
+# along a line parallel to x.
 #   sole.length   m, along x (the contact line), centred under the ankle
 #   sole.width    m, along y, centred on the leg
 #   sole.height   m, lowest sole point below the ankle (the end of the lower link)
