@@ -22,7 +22,6 @@
     <mesh name="right_knee_bracket" content_type="model/stl" file="right_knee_bracket.stl" />
     <mesh name="right_knee_servo" content_type="model/stl" file="right_knee_servo.stl" />
     <mesh name="right_lower_link" content_type="model/stl" file="right_lower_link.stl" />
-    <mesh name="right_foot_tpu_mat" content_type="model/stl" file="right_foot_tpu_mat.stl" />
     <mesh name="right_upper_support" content_type="model/stl" file="right_upper_support.stl" />
     <mesh name="right_lower_support" content_type="model/stl" file="right_lower_support.stl" />
     <mesh name="right_upper_pin" content_type="model/stl" file="right_upper_pin.stl" />
@@ -31,7 +30,6 @@
     <mesh name="left_knee_bracket" content_type="model/stl" file="left_knee_bracket.stl" />
     <mesh name="left_knee_servo" content_type="model/stl" file="left_knee_servo.stl" />
     <mesh name="left_lower_link" content_type="model/stl" file="left_lower_link.stl" />
-    <mesh name="left_foot_tpu_mat" content_type="model/stl" file="left_foot_tpu_mat.stl" />
     <mesh name="left_upper_support" content_type="model/stl" file="left_upper_support.stl" />
     <mesh name="left_lower_support" content_type="model/stl" file="left_lower_support.stl" />
     <mesh name="left_upper_pin" content_type="model/stl" file="left_upper_pin.stl" />

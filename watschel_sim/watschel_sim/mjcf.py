@@ -88,11 +88,13 @@ def _add_classes(spec: mujoco.MjSpec, design: FootDesign) -> dict:
 def _fit_foot(spec: mujoco.MjSpec, design: FootDesign, side: str, parts: dict) -> None:
     """The design's sole mesh and mass properties on one foot (the URDF carries the default design's), its sites."""
     mesh_name = f"{side}_foot_{design.name}"
+    body = spec.body(f"{side}_foot")
     if spec.mesh(mesh_name) is None:
         spec.add_mesh(name=mesh_name, file=f"{mesh_name}.stl")
-    body = spec.body(f"{side}_foot")
-    for geom in body.geoms:
-        geom.meshname = mesh_name
+        urdf_sole = spec.mesh(body.geoms[0].meshname)
+        for geom in body.geoms:
+            geom.meshname = mesh_name
+        spec.delete(urdf_sole)  # the default design's sole, which no geom uses now
     inertial = foot_inertial(design, side, parts)
     body.mass = inertial.mass
     body.ipos = inertial.com
