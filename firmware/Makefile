@@ -1,6 +1,7 @@
 # Watschel firmware (ATmega328P, 16 MHz), its host unit tests, fuzzer and simavr harness.
 #   make            ELF + HEX (prints flash/RAM use) and the emulator harness build/avr_sim
 #   make test       host unit tests of the portable core
+#   make build/play_frames   the core's pulses per frame for sequences on stdin (tests/test_frames.py)
 #   make fuzz       frame parser + command handling under libFuzzer, ASan/UBSan (FUZZ_SECONDS=600)
 #   make gen        regenerate gen/ws_config.h from ../config (check-gen: fail if out of date)
 MCU := atmega328p
@@ -46,6 +47,9 @@ $(BUILD)/avr_sim: sim/avr_sim.c | $(BUILD)
 
 $(BUILD)/test_core: test/test_core.c $(CORE) $(HDRS) | $(BUILD)
 	$(CC) $(HOST_CFLAGS) -fsanitize=address,undefined -o $@ test/test_core.c $(CORE)
+
+$(BUILD)/play_frames: test/play_frames.c test/host_hal.h $(CORE) $(HDRS) | $(BUILD)
+	$(CC) $(HOST_CFLAGS) -fsanitize=address,undefined -o $@ test/play_frames.c $(CORE)
 
 test: $(BUILD)/test_core
 	$(BUILD)/test_core
