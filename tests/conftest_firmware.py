@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from watschel_core.frames import FramePlayback
+
 ROOT = Path(__file__).resolve().parents[1]
 FIRMWARE = ROOT / "firmware"
 ELF = FIRMWARE / "build" / "watschel.elf"
@@ -147,24 +149,11 @@ def wait_until_holding(bridge, timeout: float = 30.0):
     raise AssertionError("the sequence did not finish playing")
 
 
-def reference_pulses(seq, servos, start_frame: int, frames: np.ndarray, start_pulses, repeat: int = 1,
-                     frame_period: float = 0.020) -> np.ndarray:
-    """What every frame must show: KeyframeSequence.sample at the frame's time, converted by to_pulse.
+def reference_pulses(seq, servos, start_frame: int, frames: np.ndarray, start_pulses, repeat: int = 1) -> np.ndarray:
+    """What every frame must show: the firmware's frame arithmetic, watschel_core.frames (docs/frames.md).
 
-    Frame f has t = (f - start_frame) * 20 ms; cycle c >= 1 of a repeat starts from the last keyframe.
+    Frame f has t = (f - start_frame) * 20 ms; start_pulses is the pose held when PLAY came.
     """
-    start = servos.to_angle(np.asarray(start_pulses, dtype=float))
-    t = (np.asarray(frames) - start_frame) * frame_period
-    d = seq.duration
-    out = np.empty((len(t), 4), dtype=np.int64)
-    for i, ti in enumerate(t):
-        if ti < 0:
-            q = start
-        else:
-            c = int(np.floor(ti / d + 1e-9)) if d > 0 else repeat
-            if repeat and c >= repeat:
-                q = seq.positions[-1]
-            else:
-                q = seq.sample(ti - c * d, start=start if c == 0 else seq.positions[-1])
-        out[i] = servos.to_pulse(q)
-    return out
+    start = np.rint(np.asarray(start_pulses, dtype=float)).astype(np.int64)   # measured widths: whole µs
+    play = FramePlayback.from_sequence(seq, servos, repeat=repeat, start=start)
+    return play.pulses_at(np.asarray(frames) - start_frame)
