@@ -95,7 +95,7 @@ static void tx_drain(unsigned dms)
     tx_pending = out >= tx_pending ? 0 : tx_pending - out;
     if (!tx_pending)
         tx_credit = 0;
-    host_tx_room = TX_RING - tx_pending;
+    host_tx_room = (long)(TX_RING - tx_pending);
 }
 
 static void frames_until(uint32_t ms, uint32_t *frame)
@@ -187,7 +187,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     memset(&app, 0, sizeof app);
     host_tx_len = hook_scan = tx_pending = tx_credit = 0;
-    host_tx_room = TX_RING;
+    host_tx_room = TX_RING;   /* >= 0: the modelled ring, never "unlimited" */
     host_tx_hook = on_put;
     ws_app_init(&app);
     memcpy(shadow, app.store.arena, sizeof shadow);

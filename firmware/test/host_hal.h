@@ -5,11 +5,12 @@
 #include <string.h>
 #include "ws_hal.h"
 
-/* Everything sent lands in host_tx. host_tx_room is what the transmit buffer takes (a real one
- * drains at the line rate: the fuzzer models that); a byte put past it is a bug of the core. */
+/* Everything sent lands in host_tx. host_tx_room is what the transmit buffer takes (-1: as much as
+ * host_tx holds; a real one drains at the line rate: the fuzzer models that); a byte put past it is
+ * a bug of the core. */
 static uint8_t host_tx[4096];
 static unsigned host_tx_len;
-static unsigned host_tx_room = 4096;
+static long host_tx_room = -1;
 static uint8_t host_reset_cause = 0x01;   /* power-on */
 static uint8_t host_eeprom[1024];
 static void (*host_tx_hook)(void);        /* called after every byte put (the fuzzer's reply oracle) */
@@ -17,15 +18,20 @@ static void (*host_tx_hook)(void);        /* called after every byte put (the fu
 static inline void host_tx_reset(void)
 {
     host_tx_len = 0;
-    host_tx_room = sizeof host_tx;
+    host_tx_room = -1;
 }
-uint8_t ws_hal_tx_free(void) { return (uint8_t)(host_tx_room > 255 ? 255 : host_tx_room); }
+uint8_t ws_hal_tx_free(void)
+{
+    long room = host_tx_room >= 0 ? host_tx_room : (long)(sizeof host_tx - host_tx_len);
+    return (uint8_t)(room > 255 ? 255 : room);
+}
 void ws_hal_tx_put(uint8_t b)
 {
     if (host_tx_room == 0 || host_tx_len >= sizeof host_tx)
         __builtin_trap();   /* a reply put without room: it would have waited for the transmitter */
     host_tx[host_tx_len++] = b;
-    host_tx_room--;
+    if (host_tx_room > 0)
+        host_tx_room--;
     if (host_tx_hook)
         host_tx_hook();
 }
