@@ -94,3 +94,103 @@ def test_node_over_dds(tmp_path, start_node, ros_node, servos, geometry):
         assert bridge.stop() == 0
     finally:
         chip.stop()
+
+
+def _set(node, ex, **params):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    client = node.create_client(SetParameters, "/servo_bridge_node/set_parameters")
+    assert client.wait_for_service(timeout_sec=10)
+    req = SetParameters.Request()
+    for name, v in params.items():
+        if isinstance(v, int):
+            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=v)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
+        req.parameters.append(Parameter(name=name, value=pv))
+    future = client.call_async(req)
+    assert spin_for(ex, future.done, 10)
+    return future.result().results
+
+
+def test_node_parameters(tmp_path, start_node, ros_node):
+    """Item 9: integers where seconds are meant; NaN, inf, out of range and unknown names refused with one
+    line (exit 2 at start), at runtime rejected with the reason while the node keeps its old values."""
+    for bad, text in [({"timeout": ".nan"}, "timeout must be a finite number, got nan"),
+                      ({"reconnect_min": ".nan"}, "reconnect_min must be a finite number, got nan"),
+                      ({"timeout": ".inf"}, "timeout must be a finite number, got inf"),
+                      ({"retries": -1}, "retries must be in [0, 100], got -1"),
+                      ({"on_reset": "reboot"}, "on_reset must be one of report, upload, resume"),
+                      ({"timout": 1.0}, "unknown parameter(s) ['timout']")]:
+        proc = start_node("watschel_servo_bridge.servo_bridge_node", {"port": "/dev/nonexistent", **bad})
+        assert proc.proc.wait(30) == 2, proc.output()
+        out = proc.output().strip()
+        assert text in out and "Traceback" not in out and len(out.splitlines()) == 1, out
+    node, _, ex = ros_node
+    link = tmp_path / "ttyWATSCHEL"
+    chip = EmulatedChip(tmp_path, link=link)
+    try:
+        proc = start_node("watschel_servo_bridge.servo_bridge_node",
+                          {"port": str(link), "timeout": 1, "reconnect_min": 1, "diagnostics_period": 1})
+        assert proc.wait_for_output(", capacity ", 20), proc.output()
+        results = _set(node, ex, timeout=float("nan"))
+        assert not results[0].successful and "timeout must be a finite number" in results[0].reason
+        results = _set(node, ex, reconnect_max=0.5)        # below reconnect_min (1)
+        assert not results[0].successful and "reconnect_max must be in [1, 3600]" in results[0].reason
+        results = _set(node, ex, timeout=2, diagnostics_period=0.5)   # an integer for seconds: fine
+        assert results[0].successful and results[1].successful, results
+        assert proc.wait_for_output("parameters now: timeout=2", 10), proc.output()
+        assert proc.proc.poll() is None and "Traceback" not in proc.output()
+        assert "parameter change rejected, keeping the old values: timeout must be a finite" in proc.output()
+    finally:
+        chip.stop()
+
+
+def test_node_notices_a_chip_reset_and_resumes(tmp_path, start_node, ros_node, geometry):
+    """Item 6: a brown-out during a 4 s playback is reported as a reset (not as "played, holding its last
+    pose"), with its cause; on_reset:=resume uploads the sequence again and plays it."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trajectory_msgs.msg import JointTrajectory
+    node, _, ex = ros_node
+    link = tmp_path / "ttyWATSCHEL"
+    chip = EmulatedChip(tmp_path, link=link, speed=1)
+    try:
+        diags = []
+        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append(diag_values(m)), 10)
+        pub = node.create_publisher(JointTrajectory, TOPIC, sequence_qos())
+        proc = start_node("watschel_servo_bridge.servo_bridge_node",
+                          {"port": str(link), "diagnostics_period": 0.2, "on_reset": "resume"})
+        assert spin_for(ex, lambda: any(d.get("state") == "connected" for d in diags), 20), proc.output()
+        rng = np.random.default_rng(5)
+        seq = KeyframeSequence(0.2 + 0.2 * np.arange(20), rng.uniform(geometry.lower, geometry.upper, (20, 4)))
+        pub.publish(seq.to_msg())
+        assert spin_for(ex, lambda: "playing sequence" in proc.output(), 20), proc.output()
+        assert spin_for(ex, lambda: diags and diags[-1].get("player") == "playing", 5)
+        chip.reset()
+        assert spin_for(ex, lambda: any("chip reset (brown-out) while playing" in d.get("_message", "")
+                                        for d in diags), 10), proc.output()
+        assert not any("played, holding" in d.get("_message", "") for d in diags)
+        assert any(d["_level"] == b"\x02" and d.get("resets") == "1" for d in diags)
+        assert spin_for(ex, lambda: proc.output().count("playing sequence") == 2, 10), proc.output()
+        assert spin_for(ex, lambda: diags[-1].get("player") == "playing", 5)
+    finally:
+        chip.stop()
+
+
+def test_cli_refused_while_the_node_holds_the_port(tmp_path, start_node, ros_node):
+    """Item 7: `watschel-bridge status` on the node's port: refused with one line, the node notices nothing."""
+    node, _, ex = ros_node
+    link = tmp_path / "ttyWATSCHEL"
+    chip = EmulatedChip(tmp_path, link=link)
+    try:
+        proc = start_node("watschel_servo_bridge.servo_bridge_node", {"port": str(link), "diagnostics_period": 0.2})
+        assert proc.wait_for_output(", capacity ", 20), proc.output()
+        for _ in range(3):
+            r = subprocess.run([sys.executable, "-m", "watschel_servo_bridge.cli", "status", "--port", str(link)],
+                               capture_output=True, text=True, timeout=60)
+            assert r.returncode == 2 and "is in use" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+        time.sleep(1.0)
+        out = proc.output()
+        assert "port lost" not in out and "multiple access" not in out and out.count(", capacity ") == 1, out
+    finally:
+        chip.stop()

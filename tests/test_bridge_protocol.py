@@ -31,10 +31,12 @@ def c_value(defs, name):
 def test_constants_match_the_c_header():
     d = header_defines()
     assert c_value(d, "WS_SYNC0") == P.SYNC0 and c_value(d, "WS_SYNC1") == P.SYNC1
-    for name in ("PROTOCOL_VERSION", "HEADER_LEN", "CRC_LEN", "FRAME_OVERHEAD", "UPLOAD_HEADER_LEN",
-                 "KEYFRAME_WIRE_LEN", "MAX_CHUNK", "MAX_PAYLOAD", "RX_TIMEOUT_MS", "INFO_LEN", "STATUS_LEN",
-                 "NAK_LEN", "STATE_HOLDING", "STATE_PLAYING", "FLAG_SEQUENCE", "FLAG_STAGING", "FLAG_EEPROM",
-                 "FLAG_AUTOPLAY", "FLAG_BOOTED_EEPROM"):
+    # every number of the header has its twin in protocol.py (the firmware's own version excepted)
+    names = {k[3:] for k in d if not k.startswith(("WS_MSG_", "WS_ERR_", "WS_PROTOCOL_H", "WS_FW_VERSION_"))}
+    assert {"SAVE_AUTOPLAY", "SAVE_ERASE", "ACK_UPLOAD_LEN", "ACK_PLAY_LEN", "ACK_STOP_LEN", "ACK_SAVE_LEN",
+            "PLAY_LEN", "SAVE_LEN", "RESET_BROWN_OUT", "STATUS_LEN"} <= names
+    for name in sorted(names):
+        assert hasattr(P, name), f"WS_{name} has no {name} in protocol.py"
         assert c_value(d, f"WS_{name}") == getattr(P, name), name
     for m in P.Msg:
         assert c_value(d, f"WS_MSG_{m.name}") == m.value, m.name
@@ -76,6 +78,16 @@ def test_upload_payloads_chunking():
         P.upload_payloads(1, t, p, chunk=9)
     with pytest.raises(ValueError):
         P.encode_keyframes([-1], [[1500] * 4])
+
+
+def test_status_decode():
+    fields = [1, P.FLAG_SEQUENCE, 0, 0, 7, 16, 7, 3, 1, 1234, 99, 1500, 1600, 1700, 1200] + list(range(10))
+    p = struct.pack("<4B5H2I4H10HB", *fields, P.RESET_BROWN_OUT | P.RESET_EXTERNAL)
+    s = P.Status.decode(p)
+    assert len(p) == P.STATUS_LEN and s.playing and s.has_sequence and s.pulses == (1500, 1600, 1700, 1200)
+    assert (s.rx_frames, s.rx_overruns, s.tx_dropped) == (0, 8, 9) and s.reset_text == "reset pin, brown-out"
+    with pytest.raises(ValueError, match="51 bytes"):
+        P.Status.decode(p[:-1])
 
 
 def test_nak_reason_names_the_error():

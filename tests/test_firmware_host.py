@@ -69,6 +69,19 @@ def test_avr_build_fits(geometry):
     assert f"#define WS_CONFIG_MAX_KEYFRAMES {geometry.max_keyframes}" in hdr
 
 
+def test_fuzz_regression_corpus():
+    """Every input of firmware/fuzz/corpus once under the fuzzer's oracles (the request sequences of
+    issue 12 items 1-3: a STATUS flood, the last chunk of another sequence, truncated frames)."""
+    if shutil.which("clang") is None:
+        pytest.fail("clang is missing: apt-get install $(cat .ci/apt-packages.txt)")
+    corpus = sorted((FIRMWARE / "fuzz" / "corpus").glob("*.bin"))
+    assert {p.stem.split("-")[0] for p in corpus} >= {"item1", "item2", "item3"}
+    r = make("fuzz-regress")
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-3000:]
+    assert all(f"Executed fuzz/corpus/{p.name}" in out for p in corpus), out[-2000:]
+
+
 def test_fuzz_short_run():
     """30 s of libFuzzer on the parser and request handling; longer: make -C firmware fuzz FUZZ_SECONDS=..."""
     if shutil.which("clang") is None:

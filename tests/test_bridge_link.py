@@ -1,0 +1,120 @@
+"""watschel_servo_bridge.link without ROS: the settings check, the reconnect backoff on a fake clock
+(with the real Bridge and the emulated chip), and a chip reset noticed and acted on (issue 12 item 6)."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from conftest_firmware import EmulatedChip
+from watschel_core.sequence import KeyframeSequence
+from watschel_servo_bridge import protocol as P
+from watschel_servo_bridge.link import PARAMETERS, Link, ParameterError, Settings, settings
+
+
+class FakeClock:
+    def __init__(self, t=1000.0):
+        self.t = t
+
+    def __call__(self):
+        return self.t
+
+
+def test_settings_take_ints_refuse_nan_and_name_the_parameter():
+    assert settings({n: d for n, (d, _) in PARAMETERS.items()}) == Settings()
+    s = settings({"timeout": 1, "reconnect_min": 1, "reconnect_max": 2, "diagnostics_period": 2})
+    assert s.timeout == 1.0 and isinstance(s.timeout, float) and s.reconnect_max == 2.0
+    for bad, text in [({"timeout": math.nan}, "timeout must be a finite number, got nan"),
+                      ({"reconnect_min": math.nan}, "reconnect_min must be a finite number"),
+                      ({"timeout": math.inf}, "timeout must be a finite number"),
+                      ({"timeout": 0}, "timeout must be in (0, 60]"),
+                      ({"retries": -1}, "retries must be in [0, 100]"),
+                      ({"retries": 1.5}, "retries must be an integer"),
+                      ({"baud": True}, "baud must be an integer"),
+                      ({"repeat": 70000}, "repeat must be in [0, 65535]"),
+                      ({"reconnect_min": 2.0, "reconnect_max": 1.0}, "reconnect_max must be in [2, 3600]"),
+                      ({"port": ""}, "port must be a non-empty string"),
+                      ({"autoplay": 1}, "autoplay must be true or false"),
+                      ({"on_reset": "reboot"}, "on_reset must be one of report, upload, resume")]:
+        with pytest.raises(ParameterError) as e:
+            settings(bad)
+        assert text in str(e.value), (bad, str(e.value))
+
+
+def test_backoff_on_a_fake_clock(tmp_path, servos):
+    """No port: tries at t = 0, 0.25, 0.75, 1.75, 2.75 (doubling from reconnect_min up to reconnect_max);
+    the port appears: connected at the next try, the delay back at reconnect_min; lost: retried after it."""
+    clock = FakeClock()
+    link_path = tmp_path / "ttyWATSCHEL"
+    link = Link(settings({"port": str(link_path), "reconnect_min": 0.25, "reconnect_max": 1.0}), servos,
+                clock=clock)
+    t0, tries = clock.t, []
+    for _ in range(48):                       # 3 s in steps of 1/16 s
+        n = link.attempts
+        link.tick()
+        if link.attempts != n:
+            tries.append(clock.t - t0)
+        clock.t += 0.0625
+    assert tries == [0.0, 0.25, 0.75, 1.75, 2.75]
+    assert link.state == "disconnected" and "retrying in 1.0 s" in link.message
+    with EmulatedChip(tmp_path, link=link_path):
+        clock.t = t0 + 3.5                    # before the next try (3.75): not even tried
+        link.tick()
+        assert link.attempts == 5 and link.bridge is None
+        clock.t = t0 + 3.75
+        link.tick()
+        assert link.attempts == 6 and link.state == "connected" and link.backoff == 0.25
+        assert link.status is not None and link.level == "ok"
+    link.poll()                               # the chip went away
+    assert link.state == "disconnected" and link.bridge is None and link.next_try == clock.t + 0.25
+    link.close()
+
+
+def play_and_reset(tmp_path, servos, geometry, on_reset):
+    rng = np.random.default_rng(8)
+    seq = KeyframeSequence(0.2 + 0.2 * np.arange(20), rng.uniform(geometry.lower, geometry.upper, (20, 4)))
+    chip = EmulatedChip(tmp_path, speed=1)    # 4.0 s of playback in wall time
+    link = Link(settings({"port": chip.port, "on_reset": on_reset}), servos)
+    link.tick()
+    assert link.submit(seq)
+    link.tick()
+    assert link.state == "playing", link.message
+    first = link.seq_id
+    time.sleep(0.5)
+    link.poll()
+    assert link.status.playing
+    chip.reset()                              # a brown-out while it plays
+    time.sleep(0.3)
+    link.poll()
+    return chip, link, first
+
+
+def test_reset_during_playback_is_reported(tmp_path, servos, geometry):
+    chip, link, first = play_and_reset(tmp_path, servos, geometry, "report")
+    try:
+        assert link.resets == 1 and link.level == "error" and link.state == "connected"
+        assert f"chip reset (brown-out) while playing sequence {first}" in link.message, link.message
+        assert "holds no sequence" in link.message and "played" not in link.message
+        assert link.seq_id is None and link.pending is None
+        assert link.values()["resets"] == 1 and link.values()["last_reset"] == "brown-out"
+        link.poll()                           # a later poll does not report it twice
+        assert link.resets == 1 and not link.status.playing and link.status.reset_cause == P.RESET_BROWN_OUT
+    finally:
+        link.close()
+        chip.stop()
+
+
+@pytest.mark.parametrize("on_reset", ["upload", "resume"])
+def test_reset_during_playback_reuploads(tmp_path, servos, geometry, on_reset):
+    chip, link, first = play_and_reset(tmp_path, servos, geometry, on_reset)
+    try:
+        assert link.resets == 1 and "the last sequence again (on_reset)" in link.message
+        link.tick()                           # delivered again
+        st = link.bridge.status()
+        assert st.has_sequence and st.stored_id == link.seq_id != first and link.uploaded == 2
+        assert st.playing == (on_reset == "resume") and link.state == ("playing" if st.playing else "connected")
+    finally:
+        link.close()
+        chip.stop()
