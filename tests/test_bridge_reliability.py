@@ -85,7 +85,7 @@ def test_status_flood_does_not_stall_the_servos(chip, bridge, servos, geometry):
     bridge._pending = []
     s = wait_until_holding(bridge)
     check_pulses(chip, servos, seq, ack, s0.pulses)
-    assert s.late_frames == 0 and s.late_edges == 0 and s.rx_overruns == 0
+    assert s.late_frames == 0 and s.late_edges == 0 and s.rx_overruns == 0 and s.stack_free >= 100
     assert all(f.type == P.Msg.STATUS_REPLY for f in replies)
     n = len(burst + flood) // P.FRAME_OVERHEAD
     # every request was taken; each got its reply or was counted as a dropped reply
@@ -125,6 +125,8 @@ def test_last_chunk_of_another_sequence_is_no_commit(chip, bridge, servos, geome
     last_a = P.upload_payloads(7, wa.times_ms, wa.pulses)[-1]
     r = raw(bridge, P.Msg.UPLOAD, last_a, tag=111)               # a's own last chunk again: its ACK was lost
     assert r.type == P.Msg.ACK and r.payload[-1] == 1
+    s = bridge.status()
+    assert s.stored_id == 7 and s.stack_free >= 100, f"only {s.stack_free} bytes of stack never used"
 
 
 def test_upload_with_a_lost_first_chunk_stores_the_new_sequence(chip, bridge, servos, geometry):

@@ -193,9 +193,10 @@ static const ws_slot_t *busy_slot(const ws_app_t *a)
 
 static void on_upload(ws_app_t *a, const uint8_t *pl, uint8_t len)
 {
-    uint16_t detail;
-    uint8_t extra, committed;
-    uint8_t err = ws_store_upload(&a->store, pl, len, busy_slot(a), &detail, &extra, &committed);
+    uint16_t detail = a->store.active.n;
+    uint8_t extra = 0, committed = 1, err = WS_ERR_NONE;
+    if (!ws_store_is_last_chunk(&a->store, pl, len))   /* (else: its ACK was lost, say it again) */
+        err = ws_store_upload(&a->store, pl, len, busy_slot(a), &detail, &extra, &committed);
     if (err) {
         nak(a, WS_MSG_UPLOAD, err, detail, extra);
         return;

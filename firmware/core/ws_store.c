@@ -1,6 +1,5 @@
 #include "ws_store.h"
 #include "ws_crc.h"
-#include <string.h>
 
 const WS_FLASH uint16_t ws_pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
 const WS_FLASH uint16_t ws_pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
@@ -84,21 +83,30 @@ uint16_t ws_store_wire_crc(const ws_store_t *s, const ws_slot_t *slot)
     return crc;
 }
 
-/* The chunk (count records from keyframe `first`, seq_crc `crc`) is the last one of the stored
- * sequence `id` of `total` keyframes itself: the same whole-sequence CRC and the same records. */
-__attribute__((noinline)) static uint8_t is_stored_tail(const ws_store_t *s, uint16_t id, uint16_t total, uint16_t first, uint8_t count,
-                              uint16_t crc, const uint8_t *kf)
+uint8_t ws_store_is_last_chunk(const ws_store_t *s, const uint8_t *pl, uint8_t len)
 {
     const ws_slot_t *a = &s->active;
-    if (!a->valid || a->id != id || a->n != total || s->active_crc != crc || first + count != total)
+    uint16_t first = rd16(pl + 4);
+    if (len < WS_UPLOAD_HEADER_LEN || !pl[6] || pl[6] > WS_MAX_CHUNK ||
+        len != WS_UPLOAD_HEADER_LEN + pl[6] * WS_KEYFRAME_WIRE_LEN || !first || s->staging.valid)
+        return 0;
+    if (!a->valid || a->id != rd16(pl) || a->n != rd16(pl + 2) || s->active_crc != rd16(pl + 7) ||
+        first + pl[6] != a->n)
         return 0;
     uint32_t t = 0;
-    for (uint16_t k = 0; k < total; k++) {
-        uint8_t w[WS_KEYFRAME_WIRE_LEN];
-        wire_record(s, a, k, t, w);
-        t = rd32(w);
-        if (k >= first && memcmp(w, kf + (uint16_t)(k - first) * WS_KEYFRAME_WIRE_LEN, WS_KEYFRAME_WIRE_LEN))
+    const uint8_t *w = pl + WS_UPLOAD_HEADER_LEN;
+    for (uint16_t k = 0; k < a->n; k++) {
+        uint16_t dt, p[WS_SERVO_COUNT];
+        ws_store_get(s, a, k, &dt, p);
+        t += dt;
+        if (k < first)
+            continue;
+        if (rd32(w) != t)
             return 0;
+        for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
+            if (rd16(w + 4 + 2 * i) != p[i])
+                return 0;
+        w += WS_KEYFRAME_WIRE_LEN;
     }
     return 1;
 }
@@ -151,11 +159,6 @@ uint8_t ws_store_upload(ws_store_t *s, const uint8_t *pl, uint8_t len, const ws_
     }
     ws_slot_t *st = &s->staging;
     if (first != 0) {
-        if (!st->valid && is_stored_tail(s, id, total, first, count, crc, pl + WS_UPLOAD_HEADER_LEN)) {
-            *detail = total;   /* the last chunk again (its ACK was lost): ack the commit again */
-            *committed = 1;
-            return WS_ERR_NONE;
-        }
         if (!st->valid || id != st->id || total != s->st_total || crc != s->st_crc) {
             *detail = 0;   /* start again from keyframe 0 */
             return WS_ERR_BAD_INDEX;

@@ -60,12 +60,15 @@ void ws_store_get(const ws_store_t *s, const ws_slot_t *slot, uint16_t k, uint16
                   uint16_t pulse[WS_SERVO_COUNT]);
 /* CRC-16 of a slot's keyframes as wire records (what UPLOAD's seq_crc covers). */
 uint16_t ws_store_wire_crc(const ws_store_t *s, const ws_slot_t *slot);
+/* The UPLOAD chunk (payload pl, len bytes) is the last one of the stored sequence itself, no upload
+ * being open: the same id, keyframe count and whole-sequence CRC, and the same records. Its ACK (the
+ * commit) was lost: the host is told again that the sequence is stored. Any other chunk of that
+ * id and count (other content) is no commit: ws_store_upload() refuses it (BAD_INDEX, from 0). */
+uint8_t ws_store_is_last_chunk(const ws_store_t *s, const uint8_t *pl, uint8_t len);
 /* Apply one UPLOAD payload. `busy` is the arena region the player is reading (NULL or n = 0: none); the
  * stored sequence is never dropped: an upload that fits beside neither it nor `busy` is BUSY.
  * Returns WS_ERR_*; *detail names the offending keyframe index (or the count / expected index),
- * *extra the servo for WS_ERR_PULSE_LIMIT; *committed is set when the sequence became active, or when
- * the chunk is the last one of the stored sequence itself (id, count, seq_crc and records all equal:
- * the ACK of that commit was lost). */
+ * *extra the servo for WS_ERR_PULSE_LIMIT; *committed is set when the sequence became active. */
 uint8_t ws_store_upload(ws_store_t *s, const uint8_t *payload, uint8_t len, const ws_slot_t *busy,
                         uint16_t *detail, uint8_t *extra, uint8_t *committed);
 #endif
