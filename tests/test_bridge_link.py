@@ -7,8 +7,9 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
-from conftest_firmware import EmulatedChip
+from conftest_firmware import ROOT, EmulatedChip
 from watschel_core.sequence import KeyframeSequence
 from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.link import PARAMETERS, Link, ParameterError, Settings, settings
@@ -118,3 +119,11 @@ def test_reset_during_playback_reuploads(tmp_path, servos, geometry, on_reset):
     finally:
         link.close()
         chip.stop()
+
+
+def test_parameter_file_matches_the_node():
+    """watschel_bringup/config/servo_bridge.yaml sets every parameter, and only those, to the defaults."""
+    data = yaml.safe_load((ROOT / "watschel_bringup" / "config" / "servo_bridge.yaml").read_text())
+    values = data["/**"]["ros__parameters"]
+    assert set(values) == set(PARAMETERS)
+    assert settings(values) == Settings() == settings({n: d for n, (d, _) in PARAMETERS.items()})

@@ -3,13 +3,13 @@
 #define WS_BOARD_H
 #include <stdint.h>
 #include "ws_config.h"
+#include "ws_protocol.h"
 
 #define WS_SERVO_PORT PORTB
 #define WS_SERVO_DDR DDRB
 #define WS_SERVO_BITS {_BV(PB0), _BV(PB1), _BV(PB2), _BV(PB3)}
 #define WS_SERVO_PATTERN {_BV(PB0), _BV(PB1), _BV(PB2), _BV(PB3), 0}   /* port bits high during edge k */
 #define WS_SERVO_MASK (_BV(PB0) | _BV(PB1) | _BV(PB2) | _BV(PB3))
-#define WS_BAUD 115200UL
 
 void uart_init(void);
 uint8_t uart_getc(uint8_t *byte);          /* 1 if a byte was waiting */

@@ -10,6 +10,9 @@
 #define WS_FW_VERSION_MAJOR 2
 #define WS_FW_VERSION_MINOR 0
 
+/* The line: 8N1 at this rate (the 16 MHz chip: UBRR 16 with U2X, 117647 baud, +2.1 %). */
+#define WS_BAUD 115200
+
 /* Frame: SYNC0 SYNC1 VER TYPE TAG LEN PAYLOAD[LEN] CRC_LO CRC_HI.
  * CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final xor) over VER..PAYLOAD. */
 #define WS_HEADER_LEN 6

@@ -10,3 +10,4 @@
     diagnostics_period: 1.0  # s
     reconnect_min: 0.2       # s, first reconnect delay; doubles up to reconnect_max
     reconnect_max: 5.0       # s
+    on_reset: report         # after a chip reset: report | upload (the last sequence again) | resume (and play it)

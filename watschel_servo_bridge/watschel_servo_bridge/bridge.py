@@ -29,6 +29,8 @@ from . import protocol as P
 BAUD = {"low": 1, "high": 921600}
 TIMEOUT = {"low": 0, "low_open": True, "high": 60}     # s per request
 RETRIES = {"low": 0, "high": 100}
+DEFAULT_TIMEOUT = 0.5     # s per request
+DEFAULT_RETRIES = 3
 
 
 class BridgeError(Exception):
@@ -118,7 +120,7 @@ def to_wire(seq, calibration=None, info: P.Info | None = None) -> WireSequence:
 class Bridge:
     """One serial connection to the firmware. Not thread-safe: one caller at a time."""
 
-    def __init__(self, port: str, baud: int = 115200, timeout: float = 0.5, retries: int = 3,
+    def __init__(self, port: str, baud: int = P.BAUD, timeout: float = DEFAULT_TIMEOUT, retries: int = DEFAULT_RETRIES,
                  calibration=None, window: int = 4, check_limits: bool = True, boot_time: float = 2.5):
         """boot_time: how long open() keeps saying HELLO; opening the port of a Nano/Uno resets it
         (DTR) and its bootloader runs for up to about 2 s before the firmware answers.

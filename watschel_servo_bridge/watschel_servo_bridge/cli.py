@@ -19,7 +19,16 @@ from watschel_core.numbers import number
 from watschel_keyframes.gait import load_gait
 
 from . import protocol as P
-from .bridge import BAUD, RETRIES, TIMEOUT, Bridge, BridgeError, PortInUseError
+from .bridge import (
+    BAUD,
+    DEFAULT_RETRIES,
+    DEFAULT_TIMEOUT,
+    RETRIES,
+    TIMEOUT,
+    Bridge,
+    BridgeError,
+    PortInUseError,
+)
 
 
 class UsageError(ValueError):
@@ -35,9 +44,9 @@ def parse_args(argv) -> argparse.Namespace:
     ap = _Parser(prog="watschel-bridge", description=__doc__.splitlines()[0])
     ap.add_argument("command", choices=["info", "upload", "play", "stop", "status", "save"])
     ap.add_argument("--port", required=True, help="serial port (or the pty of firmware/build/avr_sim)")
-    ap.add_argument("--baud", type=int, default=115200)
-    ap.add_argument("--timeout", type=float, default=0.5, help="s per request")
-    ap.add_argument("--retries", type=int, default=3)
+    ap.add_argument("--baud", type=int, default=P.BAUD)
+    ap.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT, help="s per request")
+    ap.add_argument("--retries", type=int, default=DEFAULT_RETRIES)
     ap.add_argument("--gait", help="gait name in config/gaits or a YAML file")
     ap.add_argument("--profile", default="real", help="timing profile of the gait (default: real)")
     ap.add_argument("--cycles", type=int, default=None, help="gait cycles (default: the gait's own)")

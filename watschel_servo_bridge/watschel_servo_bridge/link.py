@@ -20,23 +20,19 @@ from dataclasses import dataclass, fields
 from watschel_core.numbers import number
 
 from . import protocol as P
-from .bridge import BAUD, RETRIES, TIMEOUT, Bridge, BridgeError, NakError, to_wire
+from .bridge import (
+    BAUD,
+    DEFAULT_RETRIES,
+    DEFAULT_TIMEOUT,
+    RETRIES,
+    TIMEOUT,
+    Bridge,
+    BridgeError,
+    NakError,
+    to_wire,
+)
 
 ON_RESET = ("report", "upload", "resume")
-
-# name: (default, description); config/servo_bridge.yaml (watschel_bringup) sets them for the node.
-PARAMETERS = {
-    "port": ("/dev/ttyUSB0", "serial port of the firmware"),
-    "baud": (115200, "baud rate"),
-    "timeout": (0.5, "s per request"),
-    "retries": (3, "resends per request"),
-    "repeat": (1, "playbacks per sequence, 0 = forever"),
-    "autoplay": (True, "play each sequence once uploaded"),
-    "diagnostics_period": (1.0, "s between STATUS polls (and /diagnostics)"),
-    "reconnect_min": (0.2, "s, first reconnect delay"),
-    "reconnect_max": (5.0, "s, longest reconnect delay"),
-    "on_reset": ("report", "after a chip reset: report | upload (the last sequence again) | resume (and play it)"),
-}
 
 
 class ParameterError(ValueError):
@@ -46,15 +42,31 @@ class ParameterError(ValueError):
 @dataclass(frozen=True)
 class Settings:
     port: str = "/dev/ttyUSB0"
-    baud: int = 115200
-    timeout: float = 0.5
-    retries: int = 3
+    baud: int = P.BAUD
+    timeout: float = DEFAULT_TIMEOUT
+    retries: int = DEFAULT_RETRIES
     repeat: int = 1
     autoplay: bool = True
     diagnostics_period: float = 1.0
     reconnect_min: float = 0.2
     reconnect_max: float = 5.0
     on_reset: str = "report"
+
+
+DESCRIPTIONS = {
+    "port": "serial port of the firmware",
+    "baud": "baud rate",
+    "timeout": "s per request",
+    "retries": "resends per request",
+    "repeat": "playbacks per sequence, 0 = forever",
+    "autoplay": "play each sequence once uploaded",
+    "diagnostics_period": "s between STATUS polls (and /diagnostics)",
+    "reconnect_min": "s, first reconnect delay",
+    "reconnect_max": "s, longest reconnect delay",
+    "on_reset": "after a chip reset: report | upload (the last sequence again) | resume (and play it)",
+}
+# The node's parameters, name: (default, description); watschel_bringup/config/servo_bridge.yaml sets them.
+PARAMETERS = {f.name: (f.default, DESCRIPTIONS[f.name]) for f in fields(Settings)}
 
 
 def settings(values: dict) -> Settings:

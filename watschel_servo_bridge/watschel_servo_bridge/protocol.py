@@ -13,6 +13,7 @@ from enum import IntEnum
 import numpy as np
 
 SYNC0, SYNC1 = 0xA5, 0x5A
+BAUD = 115200             # 8N1 (the 16 MHz chip: UBRR 16 with U2X, 117647 baud, +2.1 %)
 PROTOCOL_VERSION = 2
 HEADER_LEN = 6            # SYNC0 SYNC1 VER TYPE TAG LEN
 CRC_LEN = 2

@@ -7,7 +7,7 @@ robot keeps its pose. The link itself (reconnecting with backoff, noticing a chi
 per `on_reset`) is watschel_servo_bridge.link.Link; this node wraps it. Publishes
 diagnostic_msgs/DiagnosticArray on /diagnostics every diagnostics_period s and after each change.
 
-Parameters (watschel_servo_bridge.link.PARAMETERS, config/servo_bridge.yaml): port, baud, timeout,
+Parameters (link.PARAMETERS; watschel_bringup/config/servo_bridge.yaml): port, baud, timeout,
 retries, repeat (0 = forever), autoplay, diagnostics_period, reconnect_min, reconnect_max, on_reset.
 Integers are taken where a number of seconds is meant; NaN, inf and values out of range are
 refused with one line naming the parameter (at start: exit 2; at runtime: the old value stays).
