@@ -1,4 +1,5 @@
-"""ROS 2 helpers every node shares: the sequence QoS, spinning with a deadline, the node main loop.
+"""ROS 2 helpers every node shares: the sequence QoS, spinning with a deadline, the node main loop,
+checked parameters.
 
 rclpy is imported here and in the *_node modules only; every other module is a pure library.
 Topic names live in watschel_core.names (no rclpy), message conversion in watschel_core.messages.
@@ -6,10 +7,14 @@ Topic names live in watschel_core.names (no rclpy), message conversion in watsch
 from __future__ import annotations
 
 import signal
+import sys
 import time
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
@@ -32,18 +37,26 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
-def run_node(node_factory, args=None, poll: float = 0.1) -> int:
+def run_node(node_factory, args=None, poll: float = 0.1, name: str | None = None) -> int:
     """main() body shared by every Watschel node: init, spin, clean exit 0 on Ctrl-C and SIGTERM.
 
     rclpy's own signal handlers are off: a SIGTERM that lands while rcl_init is still creating the
     DDS participant could hang the process. A Python handler turns SIGTERM into KeyboardInterrupt, and
     spinning in `poll`-second slices lets it run within that time.
+    A bad start configuration (a ValueError from the factory: a parameter outside its range, a bad
+    config file; rclpy's ParameterException for a statically typed parameter given another type) or a
+    command line rcl cannot parse is one line on stderr, `<name>: error: <reason>`, and exit status 2.
     """
     signal.signal(signal.SIGTERM, _terminate)
     node = None
+    name = name or getattr(node_factory, "__name__", "node")
     try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = node_factory()
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            node = node_factory()
+        except (ValueError, ParameterException, rclpy_implementation.RCLError) as e:
+            print(f"{name}: error: {' '.join(str(e).split())}", file=sys.stderr)
+            return 2
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=poll)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -53,3 +66,62 @@ def run_node(node_factory, args=None, poll: float = 0.1) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def declare_checked(node, defaults: dict, descriptions: dict | None = None) -> None:
+    """Declare parameters whose type and range the node checks itself (dynamic typing).
+
+    rclpy would refuse `-p t_sup:=1` for a double parameter (an integer literal) and type-check
+    runtime changes with a reason that names only types; with dynamic typing every value reaches
+    the node's own check (watschel_core.numbers.number()), which accepts an integer where a float is
+    meant and refuses NaN, inf and values outside the range, naming the parameter and the range.
+    A default of None declares the parameter unset.
+    """
+    for pname, default in defaults.items():
+        text = (descriptions or {}).get(pname, "")
+        node.declare_parameter(pname, default, ParameterDescriptor(description=text, dynamic_typing=True))
+
+
+def parameter_values(node, names, changes: dict | None = None) -> dict:
+    """{name: value} of declared parameters, `changes` applied over them; arrays as lists."""
+    values = {n: node.get_parameter(n).value for n in names}
+    values.update(changes or {})
+    return {k: (list(v) if not isinstance(v, (str, int, float, bool, type(None))) else v)
+            for k, v in values.items()}
+
+
+def guard_parameters(node, names, check, apply) -> None:
+    """Check every runtime change of the parameters `names` before it is taken, then apply it.
+
+    check(values) gets all of `names` with the change applied and returns the state to apply, or raises
+    ValueError (or ArithmeticError) to refuse: the change is not taken, the parameters keep their old
+    values, the node logs the rejection and the reason goes back to the caller (SetParameters result).
+    apply(state) runs once the change is taken. Unsetting a parameter (type NOT_SET) is refused.
+    """
+    names = tuple(names)
+    pending = []
+
+    def on_set(parameters):
+        mine = [p for p in parameters if p.name in names]
+        if not mine:
+            return SetParametersResult(successful=True)
+        changes = {p.name: p.value for p in mine}
+        try:
+            unset = [p.name for p in mine if p.type_ == p.Type.NOT_SET]
+            if unset:
+                raise ValueError(f"parameter(s) {unset} cannot be unset")
+            state = check(parameter_values(node, names, changes))
+        except (ValueError, ArithmeticError) as e:
+            reason = " ".join(str(e).split()) or type(e).__name__
+            old = ", ".join(f"{n} = {node.get_parameter(n).value!r}" for n in changes)
+            node.get_logger().error(f"rejected parameter change {changes}: {reason}; keeping {old}")
+            return SetParametersResult(successful=False, reason=reason)
+        pending[:] = [state]
+        return SetParametersResult(successful=True)
+
+    def after_set(parameters):
+        if pending and any(p.name in names for p in parameters):
+            apply(pending.pop())
+
+    node.add_on_set_parameters_callback(on_set)
+    node.add_post_set_parameters_callback(after_set)
