@@ -67,7 +67,7 @@ def get(data: dict, key: str, path, kind=float, positive=False):
 
 @dataclass(frozen=True)
 class Geometry:
-    """Link lengths (m), joint limits (rad, JOINT_NAMES order), masses (kg), servo model."""
+    """Link lengths (m), joint limits (rad, JOINT_NAMES order), masses (kg), servo model, sequence bounds."""
 
     l11: float
     l12: float
@@ -80,6 +80,7 @@ class Geometry:
     max_torque: float = 0.2
     max_speed: float = math.radians(50)
     max_keyframes: int = 128
+    max_step: float = math.inf  # s, longest time from one keyframe to the next (sequence.max_step)
     joint_names: tuple = JOINT_NAMES
     source: str = ""
 
@@ -111,6 +112,7 @@ def load_geometry(path: str | os.PathLike | None = None) -> Geometry:
         max_torque=get(data, "servo_model.max_torque", path, positive=True),
         max_speed=get(data, "servo_model.max_speed", path, positive=True),
         max_keyframes=get(data, "sequence.max_keyframes", path, kind=int, positive=True),
+        max_step=get(data, "sequence.max_step", path, positive=True),
         source=str(path),
     )
 

@@ -1,7 +1,7 @@
 """The joint-space keyframe sequence: the contract every Watschel consumer shares.
 
-A sequence is N keyframes, each a time (s, strictly increasing, >= 0) and joint angles (rad) in
-JOINT_NAMES order [δ11, δ12, δ21, δ22]. Playback semantics (docs/sequence.md), shared with the
+A sequence is N keyframes, each a time (s, strictly increasing, >= 0, no step longer than
+sequence.max_step) and joint angles (rad) in JOINT_NAMES order [δ11, δ12, δ21, δ22]. Playback semantics (docs/sequence.md), shared with the
 twin and the firmware: from the pose held at start to keyframe 0 over [0, t0], then linear from
 keyframe to keyframe, holding the last keyframe after its time.
 """
@@ -65,25 +65,12 @@ class KeyframeSequence:
     def validate(self, geometry: Geometry | None = None, max_keyframes: int | None = None) -> "KeyframeSequence":
         """Raise SequenceError naming the first problem; return self when valid."""
         g = geometry or load_geometry()
-        cap = g.max_keyframes if max_keyframes is None else max_keyframes
-        n = len(self)
-        if n == 0:
-            raise SequenceError("sequence has no keyframes")
-        if n > cap:
-            raise SequenceError(f"sequence has {n} keyframes, more than the {cap} the firmware can store")
-        for k in range(n):
-            if not math.isfinite(self.times[k]):
-                raise SequenceError(f"keyframe {k}: time is not finite ({self.times[k]})")
+        check_count(len(self), g.max_keyframes if max_keyframes is None else max_keyframes)
+        for k in range(len(self)):
             for j, name in enumerate(JOINT_NAMES):
                 if not math.isfinite(self.positions[k, j]):
                     raise SequenceError(f"keyframe {k}: {name} is not finite ({self.positions[k, j]})")
-        if self.times[0] < 0:
-            raise SequenceError(f"keyframe 0: time {self.times[0]} s is negative")
-        steps = np.diff(self.times)
-        if np.any(steps <= 0):
-            k = int(np.argmax(steps <= 0)) + 1
-            raise SequenceError(
-                f"keyframe {k}: times must strictly increase, got {self.times[k]} s after {self.times[k - 1]} s")
+        check_times(self.times, g.max_step)
         low = self.positions < g.lower - LIMIT_TOL
         high = self.positions > g.upper + LIMIT_TOL
         if low.any() or high.any():
@@ -121,6 +108,34 @@ class KeyframeSequence:
         return cls(times, rows, joint_names=names)
 
 
+def check_count(n: int, max_keyframes: int, what: str = "sequence") -> None:
+    """SequenceError unless 1 <= n <= max_keyframes: call it before building n keyframes."""
+    if n < 1:
+        raise SequenceError(f"{what} has no keyframes")
+    if n > max_keyframes:
+        raise SequenceError(f"{what} has {n} keyframes, more than the {max_keyframes} the firmware can store "
+                            f"(sequence.max_keyframes)")
+
+
+def check_times(times, max_step: float) -> None:
+    """SequenceError naming the keyframe unless the times are finite, t0 >= 0, strictly increasing and no
+    step (t0 itself, then t_k - t_k-1) is longer than max_step s (sequence.max_step: the firmware's u16 ms)."""
+    t = np.asarray(times, dtype=float).reshape(-1)
+    prev = 0.0
+    for k, tk in enumerate(t):
+        if not math.isfinite(tk):
+            raise SequenceError(f"keyframe {k}: time is not finite ({tk})")
+        if k == 0 and tk < 0:
+            raise SequenceError(f"keyframe 0: time {tk} s is negative")
+        if k > 0 and tk <= prev:
+            raise SequenceError(f"keyframe {k}: times must strictly increase, got {tk} s after {prev} s")
+        if tk - prev > max_step:
+            what = "its time" if k == 0 else f"the step from keyframe {k - 1}"
+            raise SequenceError(f"keyframe {k}: time {tk:g} s: {what} is {tk - prev:g} s, more than the "
+                                f"{max_step:g} s the firmware stores (sequence.max_step)")
+        prev = tk
+
+
 def trajectory_arrays(msg) -> tuple[list, np.ndarray, np.ndarray]:
     """(joint_names, times (N,), positions (N, len(names))) of a JointTrajectory; SequenceError if malformed."""
     names = list(msg.joint_names)
@@ -128,6 +143,9 @@ def trajectory_arrays(msg) -> tuple[list, np.ndarray, np.ndarray]:
     for k, p in enumerate(msg.points):
         if len(p.positions) != len(names):
             raise SequenceError(f"keyframe {k}: {len(p.positions)} positions for {len(names)} joint names")
-        times.append(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9)
+        d = p.time_from_start
+        if not 0 <= d.nanosec < 10**9:
+            raise SequenceError(f"keyframe {k}: time_from_start.nanosec = {d.nanosec} must be in [0, 10^9)")
+        times.append(d.sec + d.nanosec * 1e-9)
         rows.append(list(p.positions))
     return names, np.array(times, dtype=float), np.array(rows, dtype=float).reshape(len(times), len(names))
