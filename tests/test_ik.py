@@ -193,8 +193,15 @@ def test_cli_inverse_and_forward_agree():
 
 
 @pytest.mark.parametrize("args,match", [
-    (("--hip-z", "0.2", "--alpha", "0", "--stepp-diff", "0", "0"), "stretched leg"),
-    (("--hip-z", "nan", "--alpha", "0", "--stepp-diff", "0", "0"), "not a finite number"),
+    (("--hip-z", "0.12", "--alpha", "0", "--stepp-diff", "0", "0"), "stretched leg"),
+    (("--hip-z", "nan", "--alpha", "0", "--stepp-diff", "0", "0"),
+     "argument --hip-z: must be a finite number in (0, 0.135] m, got nan"),
+    # issue 12 item 10: 1e300 printed a numpy overflow warning and a 300-digit message
+    (("--hip-z", "1e300", "--alpha", "0", "--stepp-diff", "0", "0"), "argument --hip-z: must be in (0, 0.135] m"),
+    (("--hip-z", "abc", "--alpha", "0", "--stepp-diff", "0", "0"), "argument --hip-z: must be a number in (0, 0.135]"),
+    (("--hip-z", "0.08", "--alpha", "2", "--stepp-diff", "0", "0"), "argument --alpha: must be in (-1.5708, 1.5708)"),
+    (("--hip-z", "0.08", "--alpha", "0", "--stepp-diff", "0", "1e308"), "argument --stepp-diff: must be in [-0.1, 0.1]"),
+    (("--forward", "0", "0", "0", "inf"), "argument --forward: must be a finite number in [-1.5708, 1.5708] rad"),
     (("--hip-z", "0.08",), "give --hip-z"),
     (("--forward", "0.1", "0", "0", "0"), "right_hip_joint = 0.1 rad is outside"),
 ])

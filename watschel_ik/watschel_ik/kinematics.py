@@ -14,6 +14,7 @@ from watschel_core.config import Geometry, ServoCalibration, load_geometry, load
 from watschel_core.names import LEG_NAMES, POSE_NAMES
 
 _TOL = 1e-12  # rad / m, numerical slack on limit checks
+METHODS = ("grid", "lattice", "analytic")  # inverse()'s methods for users ("grid-exhaustive": grid's slow twin)
 
 
 class UnreachableError(ValueError):
@@ -56,9 +57,11 @@ def _leg_analytic(length, step, a, b):
     """Closed form of a planar two-link chain: a cos δ1 + b cos δ2 = length, a sin δ1 + b sin δ2 = step.
 
     The branch with δ2 >= δ1 (the knee bends one way). Returns (δ1, δ2, cos_gamma).
+    A foot far beyond reach (|step| ~ 1e200 m) squares to inf: cos_gamma = inf, reported unreachable.
     """
-    r2 = length**2 + step**2
-    cos_gamma = (r2 - a**2 - b**2) / (2 * a * b)  # law of cosines, gamma = δ2 - δ1
+    with np.errstate(over="ignore", invalid="ignore"):
+        r2 = length**2 + step**2
+        cos_gamma = (r2 - a**2 - b**2) / (2 * a * b)  # law of cosines, gamma = δ2 - δ1
     gamma = np.arccos(np.clip(cos_gamma, -1.0, 1.0))
     phi = np.arctan2(step, length)  # direction of the foot from the hip end
     d1 = phi - np.arctan2(b * np.sin(gamma), a + b * np.cos(gamma))
