@@ -116,3 +116,117 @@ def test_publisher_republishes_on_parameter_change(start_node, ros_node):
     future = client.call_async(req)
     assert spin_for(ex, lambda: future.done() and len(got) >= 2, 10), proc.output()
     assert len(got[-1].points) == 12
+
+
+def _set_params(node, ex, service, params):
+    """SetParameters on `service` with python values typed as ROS would type them; returns the results."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    client = node.create_client(SetParameters, service)
+    assert client.wait_for_service(timeout_sec=10)
+    req = SetParameters.Request()
+    for name, v in params.items():
+        if isinstance(v, bool):
+            pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=v)
+        elif isinstance(v, int):
+            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=v)
+        elif isinstance(v, float):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+        req.parameters.append(Parameter(name=name, value=pv))
+    future = client.call_async(req)
+    assert spin_for(ex, future.done, 20)
+    return future.result().results
+
+
+def _get_param(node, ex, service, name):
+    from rcl_interfaces.srv import GetParameters
+    client = node.create_client(GetParameters, service)
+    assert client.wait_for_service(timeout_sec=10)
+    future = client.call_async(GetParameters.Request(names=[name]))
+    assert spin_for(ex, future.done, 10)
+    v = future.result().values[0]
+    return (v.integer_value, v.string_value, v.double_value)[[2, 4, 3].index(v.type)]
+
+
+def test_publisher_refuses_huge_cycles_at_runtime_and_keeps_running(start_node, ros_node):
+    """Issue 12 item 8: cycles = 1000000000 set at runtime built a 4e9-keyframe list and killed the node.
+    Now the size is checked first: refused with the reason, cycles stays 1, the last sequence stays."""
+    node, _, ex = ros_node
+    got = subscribe(node)
+    proc = start_node("watschel_keyframes.publisher_node", {"cycles": 1})
+    assert spin_for(ex, lambda: got, 20), proc.output()
+    service = "/keyframe_publisher/set_parameters"
+    t0 = time.monotonic()
+    result = _set_params(node, ex, service, {"cycles": 1_000_000_000})[0]
+    assert time.monotonic() - t0 < 5
+    assert not result.successful
+    assert "4000000004 keyframes, more than the 100 the firmware can store" in result.reason
+    for bad, words in ((1.5, "parameter 'cycles' must be an integer >= -1, got 1.5"), (-2, "must be an integer >= -1"),
+                       ("many", "must be an integer >= -1, got 'many'")):
+        result = _set_params(node, ex, service, {"cycles": bad})[0]
+        assert not result.successful and words in result.reason, result.reason
+    result = _set_params(node, ex, service, {"method": "closest"})[0]
+    assert not result.successful and "parameter 'method' must be one of 'grid', 'lattice', 'analytic'" in result.reason
+    result = _set_params(node, ex, service, {"profile": "fast"})[0]
+    assert not result.successful and "no timing profile 'fast'" in result.reason
+    assert proc.proc.poll() is None, proc.output()
+    assert _get_param(node, ex, "/keyframe_publisher/get_parameters", "cycles") == 1
+    assert "rejected parameter change {'cycles': 1000000000}" in proc.output()
+    assert len(got) == 1  # nothing republished
+    result = _set_params(node, ex, service, {"cycles": 2})[0]
+    assert result.successful and spin_for(ex, lambda: len(got) == 2, 10)
+    assert len(got[-1].points) == 12
+
+
+def test_publisher_huge_cycles_at_start_is_logged_and_waits(start_node, ros_node):
+    node, _, ex = ros_node
+    proc = start_node("watschel_keyframes.publisher_node", {"cycles": 1_000_000_000})
+    assert proc.wait_for_output("not publishing", 20), proc.output()
+    assert "gait 'paper' with 1000000000 cycle(s) has 4000000004 keyframes" in proc.output()
+    assert proc.proc.poll() is None
+
+
+@pytest.mark.parametrize("module, override, words", [
+    ("watschel_keyframes.publisher_node", "cycles:=1.5", "keyframe_publisher: error: parameter 'cycles' must be an "
+                                                         "integer >= -1, got 1.5"),
+    ("watschel_keyframes.publisher_node", "method:=closest", "parameter 'method' must be one of"),
+    ("watschel_ik.ik_node", "method:=closest", "ik_node: error: parameter 'method' must be one of 'grid', 'lattice', "
+                                               "'analytic', got 'closest'"),
+    ("watschel_ik.ik_node", "method", "ik_node: error: failed to initialize rcl: Couldn't parse parameter override"),
+])
+def test_nodes_refuse_bad_start_parameters_in_one_line(start_node, module, override, words):
+    proc = start_node(module, extra=["-p", override])
+    assert proc.proc.wait(30) == 2, proc.output()
+    out = proc.output()
+    assert words in out and "Traceback" not in out, out
+
+
+def test_ik_node_method_at_runtime(start_node, ros_node):
+    node, _, ex = ros_node
+    proc = start_node("watschel_ik.ik_node")
+    result = _set_params(node, ex, "/ik_node/set_parameters", {"method": 3})[0]
+    assert not result.successful and "must be one of 'grid', 'lattice', 'analytic', got 3" in result.reason
+    assert _set_params(node, ex, "/ik_node/set_parameters", {"method": "analytic"})[0].successful
+    assert proc.proc.poll() is None
+
+
+def test_ik_node_refuses_times_past_the_contract(start_node, ros_node):
+    """Issue 12 item 11: a task keyframe at sec = 2^31 - 1 was republished with a wrapped negative sec.
+    The contract bounds every step by sequence.max_step (65.535 s, the firmware's u16 ms)."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectoryPoint
+    node, _, ex = ros_node
+    got = subscribe(node)
+    pub = node.create_publisher(JointTrajectory, TASK_TOPIC, sequence_qos())
+    msg = JointTrajectory(joint_names=list(POSE_NAMES))
+    for sec in (1, 2**31 - 1):
+        msg.points.append(JointTrajectoryPoint(positions=[0.083, 0.0, 0.0, 0.0],
+                                               time_from_start=Duration(sec=sec, nanosec=999_999_999)))
+    pub.publish(msg)
+    proc = start_node("watschel_ik.ik_node")
+    assert proc.wait_for_output("rejected task sequence", 20), proc.output()
+    assert "keyframe 1: time 2.14748e+09 s" in proc.output() and "sequence.max_step" in proc.output()
+    assert not spin_for(ex, lambda: got, 2.0)
+    assert proc.proc.poll() is None
