@@ -147,7 +147,7 @@ def test_sample_matches_closed_form_within_a_phase():
     ({"t_sup": 0.0}, "t_sup must be > 0"),
     ({"t_sup": -0.5}, "t_sup must be > 0"),
     ({"z_c": 0.0}, "z_c must be > 0"),
-    ({"z_c": float("nan")}, "z_c must be finite"),
+    ({"z_c": float("nan")}, "z_c must be a finite number > 0, got nan"),
     ({"a": -1.0}, "a must be >= 0"),
     ({"b": -0.1}, "b must be >= 0"),
     ({"a": 0.0, "b": 0.0}, "a and b are both 0"),

@@ -4,7 +4,7 @@ import pytest
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import ROOT, spin_for
@@ -65,6 +65,8 @@ def _set(node, ex, params):
     for name, value in params.items():
         if isinstance(value, list):
             pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
+        elif isinstance(value, int):
+            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
         else:
             pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
         req.parameters.append(Parameter(name=name, value=pv))
@@ -95,6 +97,39 @@ def test_lip_node_republishes_on_parameter_change_and_rejects_bad_values(start_n
     assert len(got["footsteps"]) == n_before + 1  # rejected changes published nothing
 
 
+def _get(node, ex, names):
+    client = node.create_client(GetParameters, "/lip_node/get_parameters")
+    assert client.wait_for_service(timeout_sec=10)
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    assert spin_for(ex, future.done, 10)
+    return [v.double_value if v.type == ParameterType.PARAMETER_DOUBLE else v.integer_value
+            for v in future.result().values]
+
+
+def test_lip_node_survives_bad_runtime_values_and_takes_integers(start_node, ros_node):
+    """Issue 12 item 9: t_sup = 300 set at runtime overflowed cosh in the service callback and killed
+    the node; an integer literal was refused for a float. Now: refused with the range, old value kept,
+    and t_sup = 1 (INTEGER) plans exactly like 1.0."""
+    node, _, ex = ros_node
+    got = _subscribe(node)
+    proc = start_node("watschel_lip.lip_node", extra=["--params-file", str(PAPER)])
+    assert spin_for(ex, lambda: all(got.values()), 30), proc.output()
+    old = load_config(PAPER).t_sup
+    for bad, words in ((300.0, "t_sup must be in [0.03193, 3.193] s"), (50.0, "t_sup must be in"),
+                       (1e-300, "t_sup must be in"), (float("nan"), "must be a finite number")):
+        result = _set(node, ex, {"t_sup": bad})[0]
+        assert not result.successful and words in result.reason, result.reason
+        assert proc.proc.poll() is None, proc.output()
+        assert _get(node, ex, ["t_sup"]) == [old]
+    assert "rejected parameter change {'t_sup': 300.0}" in proc.output()
+    n_before = len(got["footsteps"])
+    result = _set(node, ex, {"t_sup": 1})[0]
+    assert result.successful, result.reason
+    assert spin_for(ex, lambda: len(got["footsteps"]) > n_before, 10), proc.output()
+    _check_footsteps(got["footsteps"][-1], load_config(PAPER).with_values(t_sup=1.0).plan())
+    assert _get(node, ex, ["t_sup"]) == [1]
+
+
 def test_lip_node_reports_unreachable_plan(start_node, ros_node):
     """Kajita's example starts with the CoM over the support foot: Watschel cannot lean that far.
     Footsteps and path are still published, the task sequence is not."""
@@ -110,11 +145,15 @@ def test_lip_node_reports_unreachable_plan(start_node, ros_node):
 
 @pytest.mark.parametrize("override, words", [
     ("tsup:=0.5", "unknown parameter(s) ['tsup']"),
-    ("t_sup:=1", "of type 'INTEGER', expecting type 'DOUBLE'"),
     ("z_c:=-1.0", "z_c must be > 0"),
+    ("t_sup:=300.0", "t_sup must be in [0.03193, 3.193] s"),  # issue 12 item 9: overflowed cosh
+    ("t_sup:=.nan", "t_sup' must be a finite number, got nan"),
+    ("t_sup:=fast", "t_sup' must be a finite number, got 'fast'"),
 ])
 def test_lip_node_rejects_bad_start_parameters(start_node, override, words):
-    proc = start_node("watschel_lip.lip_node", extra=["--params-file", str(PAPER), "-p", override])
+    """Without --params-file (config_file's lip_paper.yaml gives the defaults): rcl drops a `-p` whose
+    type differs from the file's value for that name without a word, so `t_sup:=fast` would not arrive."""
+    proc = start_node("watschel_lip.lip_node", extra=["-p", override])
     assert proc.proc.wait(30) == 2, proc.output()
     assert words in proc.output()
 

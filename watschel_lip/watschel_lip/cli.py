@@ -14,13 +14,19 @@ import json
 import sys
 from pathlib import Path
 
+from watschel_core.cli import Parser
+
 from .config import LipConfigError, load_config
+from .mapping import MappingError
+from .plot import fig6
 from .report import format_table, plan_json
+
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="watschel-lip", description=__doc__.split("\n\n")[1],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(prog="watschel-lip", description=__doc__.split("\n\n")[1],
+                formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("config", help="LIP parameter file, e.g. config/lip_paper.yaml")
     ap.add_argument("--json", action="store_true", help="print the plan as JSON instead of the table")
     ap.add_argument("--plot", nargs="?", const="", metavar="FILE.png",
@@ -28,11 +34,14 @@ def main(argv=None) -> int:
     ap.add_argument("--keyframes", action="store_true",
                     help="map the plan to Watschel task-space keyframes and print them")
     args = ap.parse_args(argv)
+    target = None if args.plot is None else Path(args.plot or f"{Path(args.config).stem}_fig6.png")
+    if target is not None and target.suffix.lower() not in PLOT_SUFFIXES:
+        ap.error(f"argument --plot: {str(target)!r} must end in {', '.join(PLOT_SUFFIXES)}")
     try:
         cfg = load_config(args.config)
         plan = cfg.plan()
     except LipConfigError as e:
-        print(f"watschel-lip: {e}", file=sys.stderr)
+        print(f"watschel-lip: error: {e}", file=sys.stderr)
         return 2
     out = plan_json(plan, (cfg.reported_step_x, cfg.reported_step_y)) if args.json else None
     if out is None:
@@ -40,8 +49,6 @@ def main(argv=None) -> int:
                            reported=(cfg.reported_step_x, cfg.reported_step_y)))
     status = 0
     if args.keyframes:
-        from .mapping import MappingError
-
         try:
             tk = cfg.task_keyframes()
         except MappingError as e:
@@ -58,15 +65,13 @@ def main(argv=None) -> int:
                 print(f"{'t [s]':>8} {'support':>8}" + "".join(f"{n:>14}" for n in tk.names))
                 for t, side, pose in zip(tk.times, tk.support, tk.poses):
                     print(f"{t:8.4f} {side:>8}" + "".join(f"{v:14.5f}" for v in pose))
-    if args.plot is not None:
-        from .plot import fig6
-
-        target = Path(args.plot or f"{Path(args.config).stem}_fig6.png")
-        if target.suffix.lower() not in (".png", ".svg", ".pdf"):
-            print(f"watschel-lip: --plot {target}: the file must end in .png, .svg or .pdf",
+    if target is not None:
+        try:
+            fig6(plan, target, reported=(cfg.reported_step_x, cfg.reported_step_y))
+        except OSError as e:
+            print(f"watschel-lip: error: argument --plot: cannot write {str(target)!r}: {e.strerror or e}",
                   file=sys.stderr)
             return 2
-        fig6(plan, target, reported=(cfg.reported_step_x, cfg.reported_step_y))
         print(f"wrote {target}", file=sys.stderr if out is not None else sys.stdout)
     if out is not None:
         print(json.dumps(out, indent=1))

@@ -7,12 +7,12 @@ Errors name the file, the key and what is wrong. No rclpy here.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 from watschel_core.config import ConfigError, config_dir, read_yaml
+from watschel_core.numbers import number
 
 from . import lip
 
@@ -105,14 +105,8 @@ def _flatten(node, prefix=""):
 
 def _convert(path, name, kind, value):
     where = f"{path}: '{name}'"
-    if kind == "float":
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise LipConfigError(f"{where} must be a finite number, got {value!r}")
-        return float(value)
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise LipConfigError(f"{where} must be an integer, got {value!r}")
-        return int(value)
+    if kind in ("float", "int"):
+        return number(value, where, integer=kind == "int", error=LipConfigError)
     if kind == "str":
         if not isinstance(value, str) or not value:
             raise LipConfigError(f"{where} must be a non-empty string, got {value!r}")
@@ -123,9 +117,7 @@ def _convert(path, name, kind, value):
         raise LipConfigError(f"{where} must be a list of numbers, got {value!r}")
     items = []
     for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise LipConfigError(f"{where}[{i}] must be a finite number, got {v!r}")
-        items.append(float(v))
+        items.append(number(v, f"{where}[{i}]", error=LipConfigError))
     if kind == "pair" and len(items) != 2:
         raise LipConfigError(f"{where} must be a pair [x, y], got {len(items)} values")
     if kind == "optional_list" and value is None:
@@ -158,18 +150,12 @@ def validate(cfg: LipConfig) -> LipConfig:
         if reported and len(reported) != len(cfg.step_x):
             raise LipConfigError(f"{src}: '{key}' has {len(reported)} values for "
                                  f"{len(cfg.step_x)} steps")
-    if not cfg.hip_z > 0:
-        raise LipConfigError(f"{src}: 'mapping.hip_z' must be > 0 m, got {cfg.hip_z}")
-    if cfg.keyframes_per_phase < 1:
-        raise LipConfigError(f"{src}: 'mapping.keyframes_per_phase' must be >= 1, "
-                             f"got {cfg.keyframes_per_phase}")
-    if cfg.time_scale < 0:
-        raise LipConfigError(f"{src}: 'mapping.time_scale' must be >= 0 (0 = dynamic "
-                             f"similarity), got {cfg.time_scale}")
-    if cfg.x_scale < 0:
-        raise LipConfigError(f"{src}: 'mapping.x_scale' must be >= 0 (0 = hip_z / z_c), "
-                             f"got {cfg.x_scale}")
-    cfg.plan()  # every LIP parameter check (t_sup, z_c, a, b, g) lives in lip.plan
+    number(cfg.hip_z, f"{src}: 'mapping.hip_z'", low=0, low_open=True, unit="m", error=LipConfigError)
+    number(cfg.keyframes_per_phase, f"{src}: 'mapping.keyframes_per_phase'", low=1, integer=True,
+           error=LipConfigError)
+    number(cfg.time_scale, f"{src}: 'mapping.time_scale'", low=0, error=LipConfigError)
+    number(cfg.x_scale, f"{src}: 'mapping.x_scale'", low=0, error=LipConfigError)
+    cfg.plan()  # every LIP parameter check (t_sup, z_c, a, b, g and their ranges) lives in lip.plan
     return cfg
 
 

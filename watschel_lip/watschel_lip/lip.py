@@ -14,27 +14,32 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from watschel_core.numbers import number
+
 G = 9.81  # m/s^2, default gravity
+
+# Accepted ranges of a plan (docs/lip.md, "Accepted ranges"). The LIP is scale-free: lengths count
+# in CoM heights z_c, times in time constants T_c = sqrt(z_c / g), speeds in sqrt(g z_c).
+RATIO_RANGE = (0.1, 10.0)  # T_sup / T_c: cosh(10) = 1.1e4 amplifies a CoM error within one step
+LENGTH_MAX = 10.0          # z_c: |s_x|, |s_y| of a step and |com - foot| per axis (leg at atan(10) = 84°)
+FOOT_MAX = 1000.0          # z_c: |foot| per axis, the plan frame near the walker
+SPEED_MAX = 10.0           # sqrt(g z_c): |com_velocity| per axis (Froude number 100; walking ends near 0.5)
+DEVIATION_MAX = 10.0       # max(largest step, z_c): |p*^(n) - p^(n)|, the correction modified placement makes
 
 
 def _finite_scalar(name, value, *, positive=False, nonnegative=False):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v}")
-    if positive and not v > 0.0:
-        raise ValueError(f"{name} must be > 0, got {v}")
-    if nonnegative and v < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {v}")
-    return v
+    """A float through watschel_core.numbers.number(): 't_sup must be > 0, got -0.5'."""
+    if isinstance(value, str):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if isinstance(value, np.generic):
+        value = value.item()
+    return number(value, name, low=0.0 if positive or nonnegative else None, low_open=positive)
 
 
 def _finite_pair(name, value):
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name} must be a pair of numbers (x, y), got {value!r}") from None
     if arr.shape != (2,):
         raise ValueError(f"{name} must be a pair (x, y), got shape {arr.shape}")
@@ -44,10 +49,13 @@ def _finite_pair(name, value):
 
 
 def time_constant(z_c, g=G):
-    """T_c = sqrt(z_c / g) of the LIP with CoM height z_c (docs/lip.md eq. L1)."""
+    """T_c = sqrt(z_c / g) of the LIP with CoM height z_c (docs/lip.md eq. L1); finite and > 0."""
     z_c = _finite_scalar("z_c", z_c, positive=True)
     g = _finite_scalar("g", g, positive=True)
-    return math.sqrt(z_c / g)
+    t_c = math.sqrt(z_c / g)
+    if not 0.0 < t_c < math.inf:
+        raise ValueError(f"z_c / g = {z_c:g} / {g:g} gives no finite time constant T_c = sqrt(z_c / g) > 0")
+    return t_c
 
 
 def lip_state(t, x_i, v_i, p, t_c):
@@ -135,7 +143,7 @@ class LipPlan:
     t_c: float = field(init=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "t_c", math.sqrt(self.z_c / self.g))
+        object.__setattr__(self, "t_c", time_constant(self.z_c, self.g))
 
     @property
     def n_steps(self):
@@ -181,11 +189,12 @@ def plan(step_x, step_y, t_sup, z_c, a=10.0, b=1.0, com=(0.0, 0.0), com_velocity
     step_x, step_y: target steps s^(1..N) (m); a scalar step_y (or step_x) is used for
     every step. t_sup: support time T_sup (s); z_c: CoM height (m); a, b: weights of the
     position and velocity error; com, com_velocity: initial CoM state; foot: the initial
-    support point p^(0) = p*^(0). Returns a :class:`LipPlan`.
+    support point p^(0) = p*^(0). Returns a :class:`LipPlan`. ValueError naming the parameter and
+    its accepted range (RATIO_RANGE, LENGTH_MAX, ...: docs/lip.md) for values outside them.
     """
     t_sup = _finite_scalar("t_sup", t_sup, positive=True)
-    z_c = _finite_scalar("z_c", z_c, positive=True)
-    g = _finite_scalar("g", g, positive=True)
+    t_c = time_constant(z_c, g)
+    z_c, g = float(z_c), float(g)
     a = _finite_scalar("a", a, nonnegative=True)
     b = _finite_scalar("b", b, nonnegative=True)
     if a == 0.0 and b == 0.0:
@@ -194,8 +203,9 @@ def plan(step_x, step_y, t_sup, z_c, a=10.0, b=1.0, com=(0.0, 0.0), com_velocity
     com = _finite_pair("com", com)
     com_velocity = _finite_pair("com_velocity", com_velocity)
     foot = _finite_pair("foot", foot)
+    _check_ranges(t_sup, z_c, g, t_c, steps, com, com_velocity, foot)
+    w = max(a, b)  # p* depends on a/b only (eq. L6): weights scaled to <= 1 cannot overflow D
 
-    t_c = math.sqrt(z_c / g)
     n_steps = len(steps)
     s_ext = np.vstack([steps, np.zeros((1, 2))])  # s^(N+1) = 0
     reference = np.empty((n_steps + 1, 2))
@@ -216,12 +226,46 @@ def plan(step_x, step_y, t_sup, z_c, a=10.0, b=1.0, com=(0.0, 0.0), com_velocity
         bar, v_bar = walk_primitive(s_ext[n], n, t_sup, t_c)  # Step 6, eq. L4
         target[n - 1] = reference[n] + bar                   # Step 7, eq. L5
         target_velocity[n - 1] = v_bar
-        modified[n] = modified_placement(target[n - 1], v_bar, x, v, t_sup, t_c, a, b)  # Step 8, L6
+        modified[n] = modified_placement(target[n - 1], v_bar, x, v, t_sup, t_c, a / w, b / w)  # Step 8, L6
     com_path[-1], vel_path[-1] = lip_state(t_sup, x, v, modified[-1], t_c)  # final phase
-    return LipPlan(t_sup=t_sup, z_c=z_c, g=g, a=a, b=b, steps=steps, reference=reference,
-                   modified=modified, target=target, target_velocity=target_velocity,
-                   switch_times=np.arange(n_steps + 2) * t_sup, com=com_path,
-                   com_velocity=vel_path)
+    result = LipPlan(t_sup=t_sup, z_c=z_c, g=g, a=a, b=b, steps=steps, reference=reference,
+                     modified=modified, target=target, target_velocity=target_velocity,
+                     switch_times=np.arange(n_steps + 2) * t_sup, com=com_path,
+                     com_velocity=vel_path)
+    _check_divergence(result)
+    return result
+
+
+def _check_ranges(t_sup, z_c, g, t_c, steps, com, com_velocity, foot):
+    """The accepted ranges of docs/lip.md: ValueError naming the parameter and its range."""
+    lo, hi = RATIO_RANGE
+    if not lo <= t_sup / t_c <= hi:
+        raise ValueError(f"t_sup must be in [{lo * t_c:.4g}, {hi * t_c:.4g}] s ({lo:g} to {hi:g} time constants "
+                         f"T_c = sqrt(z_c / g) = {t_c:.4g} s for z_c = {z_c:g}, g = {g:g}), got {t_sup:g}")
+    limits = (("step_x", steps[:, 0], LENGTH_MAX * z_c, "z_c"), ("step_y", steps[:, 1], LENGTH_MAX * z_c, "z_c"),
+              ("com - foot", com - foot, LENGTH_MAX * z_c, "z_c"), ("foot", foot, FOOT_MAX * z_c, "z_c"),
+              ("com_velocity", com_velocity, SPEED_MAX * math.sqrt(g * z_c), "sqrt(g z_c)"))
+    for name, values, bound, unit in limits:
+        worst = float(np.abs(values).max())
+        if not worst <= bound:
+            factor = bound / (z_c if unit == "z_c" else math.sqrt(g * z_c))
+            raise ValueError(f"{name} must lie within +-{bound:.4g} ({factor:g} {unit}) per axis, got {worst:g}")
+
+
+def _check_divergence(p: "LipPlan") -> None:
+    """Modified placement corrects small deviations: a p*^(n) more than DEVIATION_MAX x max(largest
+    step, z_c) from its target p^(n) means the initial CoM state does not suit T_sup (the LIP diverges)."""
+    scale = max(float(np.hypot(*p.steps.T).max()), p.z_c)
+    dev = np.hypot(*(p.modified - p.reference).T)
+    finite = np.all(np.isfinite(p.modified)) and np.all(np.isfinite(p.com)) and np.all(np.isfinite(p.com_velocity))
+    if finite and dev.max() <= DEVIATION_MAX * scale:
+        return
+    n = int(np.argmax(np.where(np.isfinite(dev), dev, np.inf)))
+    raise ValueError(
+        f"the plan diverges: p*^({n}) lies {dev[n]:.3g} from its target p^({n}), more than {DEVIATION_MAX:g} x "
+        f"max(largest step, z_c) = {DEVIATION_MAX * scale:.3g}: the initial CoM state (com, com_velocity) does not "
+        f"suit t_sup = {p.t_sup:g} s (T_sup/T_c = {p.t_sup / p.t_c:.3g}); choose t_sup or com_velocity closer to "
+        f"a walk primitive")
 
 
 def _steps(step_x, step_y):
@@ -229,7 +273,7 @@ def _steps(step_x, step_y):
     for name, value in (("step_x", step_x), ("step_y", step_y)):
         try:
             arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ValueError(f"{name} must be a list of numbers, got {value!r}") from None
         if arr.ndim > 1:
             raise ValueError(f"{name} must be a list of numbers, got shape {arr.shape}")

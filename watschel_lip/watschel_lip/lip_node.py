@@ -9,8 +9,10 @@ Topics (all in the plan's frame `frame_id` and units; the task sequence in Watsc
 Parameters: those of config/lip_*.yaml (t_sup, z_c, g, a, b, step_x, step_y, com, com_velocity,
 foot, frame_id, mapping.hip_z, mapping.keyframes_per_phase, mapping.time_scale, mapping.x_scale),
 read with --params-file; `config_file` names the file whose values are the defaults (default:
-lip_paper.yaml beside watschel.yaml). A parameter change is validated (an invalid plan is
-rejected with the reason) and everything is republished. A plan Watschel cannot reach is logged
+lip_paper.yaml beside watschel.yaml). Integer literals are accepted where a number is meant
+(`t_sup:=1`); a value outside its range (docs/lip.md, "Accepted ranges") at start is one line and
+exit status 2. A parameter change is validated (an invalid plan is refused with the reason, the
+node keeps its old values) and everything is republished. A plan Watschel cannot reach is logged
 with the keyframe and reason; its footsteps and path are still published, the sequence is not.
 """
 
@@ -22,13 +24,13 @@ from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.parameter import Parameter as RosParameter
 from trajectory_msgs.msg import JointTrajectory
 
 from watschel_core.config import load_geometry, load_servos
 from watschel_core.messages import split_seconds, trajectory_msg
 from watschel_core.names import TASK_TOPIC
-from watschel_core.ros import run_node, sequence_qos
+from watschel_core.ros import declare_checked, guard_parameters, parameter_values, run_node, sequence_qos
+from watschel_core.sequence import SequenceError
 
 from .config import PARAMETERS, LipConfig, LipConfigError, default_config, from_parameters, load_config
 from .mapping import MappingError, TaskKeyframes
@@ -84,67 +86,56 @@ class LipNode(Node):
         if unknown:
             raise LipConfigError(f"unknown parameter(s) {unknown}; known: "
                                  f"{sorted(PARAMETERS)}")
-        for name in PARAMETERS:
-            value = _value(base, name)
-            # An empty optional list has no type of its own in ROS: declare it typed, unset.
-            self.declare_parameter(name, value if value != [] else RosParameter.Type.DOUBLE_ARRAY)
+        # Dynamic typing: `t_sup:=1` (an integer) is a number like 1.0; from_parameters checks types
+        # and ranges. An empty optional list is declared unset.
+        declare_checked(self, {name: (_value(base, name) if _value(base, name) != [] else None)
+                               for name in PARAMETERS})
         qos = sequence_qos()
         self.pub_steps = self.create_publisher(PoseArray, FOOTSTEPS_TOPIC, qos)
         self.pub_path = self.create_publisher(PathMsg, COM_PATH_TOPIC, qos)
         self.pub_task = self.create_publisher(JointTrajectory, TASK_TOPIC, qos)
-        self.cfg = self._config_from(dict())
-        self.add_on_set_parameters_callback(self._on_set)
-        self.add_post_set_parameters_callback(self._after_set)
+        self.cfg = self._config(parameter_values(self, PARAMETERS))  # LipConfigError: exit 2
+        self.add_on_set_parameters_callback(self._refuse_config_file)
+        guard_parameters(self, PARAMETERS, self._config, self._apply)
         self.publish_plan()
 
-    def _config_from(self, changes: dict) -> LipConfig:
-        params = {name: self.get_parameter(name).value for name in PARAMETERS}
-        params.update(changes)
-        params = {k: (list(v) if not isinstance(v, (str, int, float, bool, type(None))) else v)
-                  for k, v in params.items()}
-        return from_parameters(params, source="lip_node parameters")
+    @staticmethod
+    def _config(values: dict) -> LipConfig:
+        return from_parameters(values, source="lip_node parameters")
 
-    def _on_set(self, parameters):
-        changes = {p.name: p.value for p in parameters if p.name in PARAMETERS}
+    def _refuse_config_file(self, parameters):
         if any(p.name == "config_file" for p in parameters):
-            return SetParametersResult(successful=False,
-                                       reason="config_file is read once at start-up")
-        try:
-            self._pending = self._config_from(changes)
-        except (LipConfigError, ValueError) as e:
-            return SetParametersResult(successful=False, reason=str(e))
+            return SetParametersResult(successful=False, reason="config_file is read once at start-up")
         return SetParametersResult(successful=True)
 
-    def _after_set(self, parameters):
-        self.cfg = self._pending
+    def _apply(self, cfg: LipConfig) -> None:
+        self.cfg = cfg
         self.publish_plan()
 
     def publish_plan(self) -> None:
         cfg = self.cfg
-        plan = cfg.plan()
-        self.pub_steps.publish(footsteps_msg(plan, cfg.frame_id))
-        self.pub_path.publish(com_path_msg(plan, cfg.frame_id))
+        try:
+            plan = cfg.plan()
+            steps, path = footsteps_msg(plan, cfg.frame_id), com_path_msg(plan, cfg.frame_id)
+        except ValueError as e:  # checked when the parameters were taken: only a bug gets here
+            self.get_logger().error(f"plan not published: {e}")
+            return
+        self.pub_steps.publish(steps)
+        self.pub_path.publish(path)
         try:
             tk = cfg.task_keyframes(self.geometry, self.servos)
-        except MappingError as e:
+            task = task_sequence_msg(tk)
+        except (MappingError, SequenceError) as e:  # unreachable keyframe; times outside the contract
             self.get_logger().error(f"plan not reachable by Watschel, no {TASK_TOPIC} published: {e}")
             return
-        self.pub_task.publish(task_sequence_msg(tk))
+        self.pub_task.publish(task)
         self.get_logger().info(
             f"published {plan.n_steps} steps, {len(plan.modified)} placements and {len(tk)} "
             f"task keyframes over {tk.times[-1]:.3f} s")
 
 
-
 def main(args=None):
-    from rclpy.exceptions import InvalidParameterTypeException
-
-    try:
-        return run_node(LipNode, args)
-    except (LipConfigError, InvalidParameterTypeException) as e:
-        # InvalidParameterTypeException: e.g. `t_sup:=1` (an integer) for a double parameter.
-        print(f"lip_node: {e}", file=sys.stderr)
-        return 2
+    return run_node(LipNode, args, name="lip_node")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,8 @@ import numpy as np
 
 from watschel_core.config import Geometry, load_geometry
 from watschel_core.names import POSE_NAMES
+from watschel_core.numbers import number
+from watschel_core.sequence import KeyframeSequence, SequenceError, check_times
 from watschel_ik.kinematics import UnreachableError, inverse
 
 from .lip import G, LipPlan
@@ -65,8 +67,6 @@ class TaskKeyframes:
 
     def joint_sequence(self):
         """The IK's joint-space watschel_keyframes KeyframeSequence of these keyframes."""
-        from watschel_core.sequence import KeyframeSequence
-
         return KeyframeSequence(self.times, self.joints)
 
 
@@ -105,19 +105,16 @@ def to_task_keyframes(plan: LipPlan, geometry: Geometry | None = None, hip_z=0.0
     Keyframes at t = (n + j/m) T_sup for every support phase n = 0..N and j = 0..m-1
     (m = keyframes_per_phase; m = 2 gives the switch and mid-stance), plus the end of the plan.
     x_scale: robot m per plan unit along x (0 = the geometric scale hip_z / z_c).
-    Raises MappingError naming the keyframe when the IK cannot reach it, or when the sequence
-    would hold more than the geometry's sequence.max_keyframes.
+    Raises MappingError naming the keyframe when the IK cannot reach it, when the sequence would
+    hold more than the geometry's sequence.max_keyframes, or when a time step would be longer than its
+    sequence.max_step (docs/sequence.md); hip_z must lie in (0, stretched leg + l3/2].
     """
     geom = geometry or load_geometry()
-    if not (isinstance(hip_z, (int, float)) and math.isfinite(hip_z) and hip_z > 0):
-        raise MappingError(f"hip_z must be a finite length > 0 m, got {hip_z!r}")
-    if isinstance(keyframes_per_phase, bool) or not isinstance(keyframes_per_phase, int) \
-            or keyframes_per_phase < 1:
-        raise MappingError(f"keyframes_per_phase must be an integer >= 1, got {keyframes_per_phase!r}")
-    if not (isinstance(time_scale, (int, float)) and math.isfinite(time_scale) and time_scale >= 0):
-        raise MappingError(f"time_scale must be >= 0 (0 = dynamic similarity), got {time_scale!r}")
-    if not (isinstance(x_scale, (int, float)) and math.isfinite(x_scale) and x_scale >= 0):
-        raise MappingError(f"x_scale must be >= 0 (0 = hip_z / z_c), got {x_scale!r}")
+    reach = max(geom.l11 + geom.l12, geom.l21 + geom.l22) + geom.l3 / 2  # stretched leg + half the hip bar
+    hip_z = number(hip_z, "hip_z", low=0, low_open=True, high=reach, unit="m", error=MappingError)
+    keyframes_per_phase = number(keyframes_per_phase, "keyframes_per_phase", low=1, integer=True, error=MappingError)
+    time_scale = number(time_scale, "time_scale", low=0, error=MappingError)
+    x_scale = number(x_scale, "x_scale", low=0, error=MappingError)
     m = keyframes_per_phase
     n_phases = plan.n_steps + 1
     count = n_phases * m + 1
@@ -132,6 +129,10 @@ def to_task_keyframes(plan: LipPlan, geometry: Geometry | None = None, hip_z=0.0
     tau = float(time_scale) or math.sqrt(hip_z * plan.g / (plan.z_c * G))
 
     t_plan = np.append(np.arange(n_phases * m) * (plan.t_sup / m), plan.duration)
+    try:
+        check_times(t_plan * tau, geom.max_step)
+    except SequenceError as e:
+        raise MappingError(f"time scale {tau:.4g}: {e}") from None
     pos, _, k = plan.state(t_plan)
     u = (t_plan - plan.switch_times[k]) / plan.t_sup  # fraction of the phase, 0..1
     p = plan.modified
