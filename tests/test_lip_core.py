@@ -1,10 +1,15 @@
 """watschel_lip.lip: closed-form 3D-LIP and Kajita's walking pattern generation."""
 import math
+import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+from conftest import ROOT
+from watschel_lip.config import load_config
 from watschel_lip.lip import lip_state, modified_placement, plan, time_constant, walk_primitive
 
 KAJITA = dict(step_x=[0.0, 0.3, 0.3, 0.3, 0.0], step_y=0.2, t_sup=0.8, z_c=0.8, a=10.0, b=1.0)
@@ -180,3 +185,61 @@ def test_t_c_and_duration():
     res = plan(**KAJITA)
     assert res.t_c == pytest.approx(math.sqrt(0.8 / 9.81))
     assert res.duration == pytest.approx(6 * 0.8)
+
+
+# --- accepted ranges (docs/lip.md; issue 12 item 10) ---------------------------------------------
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"t_sup": 300.0}, r"t_sup must be in \[0.02856, 2.856\] s \(0.1 to 10 time constants"),
+    ({"t_sup": 0.02}, r"t_sup must be in \[0.02856, 2.856\] s"),
+    ({"t_sup": 1e-300}, "t_sup must be in"),
+    ({"z_c": 1e300, "g": 1e-300}, "no finite time constant"),
+    ({"z_c": 1e-300, "g": 1e300}, "no finite time constant"),
+    ({"step_x": [0.0, 9.0, 0.3, 0.3, 0.0]}, r"step_x must lie within \+-8 \(10 z_c\) per axis, got 9"),
+    ({"step_y": 1e300}, "step_y must lie within"),
+    ({"com": (100.0, 0.0)}, "com - foot must lie within"),
+    ({"foot": (1e4, 0.0), "com": (1e4, 0.0)}, r"foot must lie within \+-800 \(1000 z_c\)"),
+    ({"com_velocity": (0.0, 1e3)}, r"com_velocity must lie within \+-28.01 \(10 sqrt\(g z_c\)\)"),
+    ({"t_sup": 0.03}, r"the plan diverges: p\*\^\(1\) lies"),
+    ({"a": 1e308}, None), ({"b": 1e308, "a": 5e-324}, None),  # weights scaled: no overflow in D
+])
+def test_values_outside_the_accepted_ranges_are_named(kwargs, words):
+    args = dict(KAJITA, step_y=[0.2] * 5)
+    args.update(kwargs)
+    if words is None:
+        res = plan(**args)
+        assert np.all(np.isfinite(res.modified)) and np.all(np.isfinite(res.com))
+        return
+    with pytest.raises(ValueError, match=words):
+        plan(**args)
+
+
+def test_paper_example_diverges_far_from_its_t_sup():
+    """The paper's initial velocity fits its own T_sup: 10 T_c later the CoM has run 4.4e3 units away."""
+    cfg = load_config(ROOT / "config/lip_paper.yaml")
+    with pytest.raises(ValueError, match=r"the plan diverges: p\*\^\(1\) lies 4.42e\+03"):
+        cfg.with_values(t_sup=10 * time_constant(cfg.z_c, cfg.g) * 0.9999999)
+
+
+_finite = st.floats(allow_nan=True, allow_infinity=True)
+_any = st.one_of(_finite, st.integers(-10**400, 10**400), st.text(max_size=3), st.none())
+
+
+@settings(max_examples=300, deadline=None)
+@given(t_sup=_any, z_c=_any, g=_any, a=_any, b=_any, sx=st.lists(_finite, min_size=1, max_size=6),
+       vx=_finite, foot=_finite)
+def test_any_input_gives_a_finite_plan_or_one_value_error(t_sup, z_c, g, a, b, sx, vx, foot):
+    """Hostile inputs: a plan whose numbers are all finite and bounded, or a ValueError; nothing else,
+    and no numpy warning (they are errors here)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            res = plan(sx, [0.2] * len(sx), t_sup, z_c, a=a, b=b, com_velocity=(vx, 0.0), foot=(foot, 0.0),
+                       com=(foot, 0.0), g=g)
+        except ValueError as e:
+            assert "\n" not in str(e) and len(str(e)) < 600
+            return
+    scale = max(np.hypot(*res.steps.T).max(), res.z_c)
+    assert np.all(np.isfinite(res.modified)) and np.all(np.isfinite(res.com_velocity))
+    assert np.abs(res.modified - res.reference).max() <= 10 * scale * 1.0000001
+    assert 0.1 <= res.t_sup / res.t_c <= 10.0

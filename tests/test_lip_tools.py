@@ -51,7 +51,7 @@ def _write(tmp_path, body):
     (("com: [0.0, 0.0]", "com: [0.0]"), "'com' must be a pair"),
     (("foot: [0.0, 0.0]", "foot: [0.0, x]"), r"'foot'\[1\] must be a finite number"),
     (("hip_z: 0.08", "hip_z: -0.08"), "'mapping.hip_z' must be > 0"),
-    (("keyframes_per_phase: 2", "keyframes_per_phase: 0"), "'mapping.keyframes_per_phase' must be >= 1"),
+    (("keyframes_per_phase: 2", "keyframes_per_phase: 0"), "'mapping.keyframes_per_phase' must be an integer >= 1"),
     (("keyframes_per_phase: 2", "keyframes_per_phase: 1.5"), "'mapping.keyframes_per_phase' must be an integer"),
     (("x_scale: 0.0", "x_scale: -1.0"), "'mapping.x_scale' must be >= 0"),
     (("frame_id: \"lip\"", "frame_id: \"lip\"\n    reported: {step_x_modified: [0.0, 1.0]}"),
@@ -129,11 +129,27 @@ def test_cli_default_plot_name_and_keyframes(tmp_path):
     (["/nonexistent.yaml"], 2, "cannot read"),
     ([str(PAPER), "--plot", "fig.jpg"], 2, "must end in .png"),
     ([str(KAJITA), "--keyframes"], 3, "plan not reachable by Watschel: keyframe 0"),
+    # issue 12 item 10: a traceback before
+    ([str(PAPER), "--plot", "/proc/x.png"], 2, "argument --plot: cannot write '/proc/x.png'"),
+    (["--bogus", str(PAPER)], 2, "watschel-lip: error: unrecognized arguments: --bogus"),
 ])
 def test_cli_errors(args, code, words):
     r = subprocess.run([sys.executable, "-m", "watschel_lip.cli", *args], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == code and words in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("value", ["528.7", "300.0", "120", "50", "1.0e+300", "1.0e-300", "0.001"])
+def test_cli_t_sup_outside_its_range_is_one_line(tmp_path, value):
+    """Issue 12 item 10: t_sup >= ~120 (528.7: ms for s) overflowed cosh, 1e+-300 overflowed or divided
+    by zero, and t_sup = 50 exited 0 with placements of 1e119."""
+    f = _write(tmp_path, PAPER.read_text().replace("t_sup: 0.5287408319147807", f"t_sup: {value}", 1))
+    r = subprocess.run([sys.executable, "-m", "watschel_lip.cli", str(f)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stdout[-2000:]
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "t_sup must be in [0.03193, 3.193] s" in lines[0], r.stderr
+    assert r.stdout == ""
 
 
 # --- mapping to Watschel -----------------------------------------------------------------------
