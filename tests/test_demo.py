@@ -47,7 +47,8 @@ def test_demo_runs_the_main_job_end_to_end(tmp_path):
 
 
 def test_demo_rejects_bad_arguments(tmp_path):
-    for args, message in ((["--cycles", "-1"], "--cycles must be >= 0"), (["--rate", "0"], "--rate must be > 0"),
+    for args, message in ((["--cycles", "-1"], "argument --cycles: must be an integer >= 0"),
+                          (["--rate", "0"], "argument --rate: must be > 0"),
                           (["--profile", "fast"], "no profile 'fast'")):
         p = subprocess.run([sys.executable, "-m", "watschel_bringup.demo", "--out", str(tmp_path / "x")] + args,
                            capture_output=True, text=True, cwd=ROOT, timeout=60)

@@ -9,7 +9,6 @@
 """
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import signal
@@ -17,7 +16,9 @@ import subprocess
 import sys
 import time
 
-from watschel_core.sequence import KeyframeSequence
+from watschel_core.cli import Parser, option
+from watschel_core.config import load_geometry
+from watschel_core.sequence import KeyframeSequence, check_count
 from watschel_keyframes.gait import gait_path, load_gait
 from watschel_keyframes.ros import receive_sequence
 from watschel_keyframes.table import keyframe_table
@@ -39,27 +40,35 @@ def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="watschel-demo", description=__doc__.splitlines()[0])
+    ap = Parser(prog="watschel-demo", description=__doc__.splitlines()[0])
     ap.add_argument("--gait", default="paper")
     ap.add_argument("--profile", default="sim", help="timing profile (default: sim, the twin's tuned timing)")
-    ap.add_argument("--cycles", type=int, default=None,
+    ap.add_argument("--cycles", type=option(integer=True, low=0), default=None,
                     help="gait cycles (default: enough for the paper's 5 s episode)")
     ap.add_argument("--foot", default="", help="foot design of config/feet.yaml ('' = default)")
-    ap.add_argument("--rate", type=float, default=5.0, help="twin sim seconds per wall second (default 5)")
+    ap.add_argument("--rate", type=option(low=0, low_open=True), default=5.0,
+                    help="twin sim seconds per wall second (default 5)")
     ap.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
     ap.add_argument("--no-video", action="store_true", help="skip the MP4")
-    ap.add_argument("--timeout", type=float, default=120.0, help="s to wait for the twin's report")
+    ap.add_argument("--timeout", type=option(low=0, low_open=True, unit="s"), default=120.0,
+                    help="s to wait for the twin's report")
     a = ap.parse_args(argv)
-    if a.cycles is not None and a.cycles < 0:
-        print(f"error: --cycles must be >= 0, got {a.cycles}", file=sys.stderr)
-        return 2
-    if not (a.rate > 0 and math.isfinite(a.rate)):
-        print(f"error: --rate must be > 0, got {a.rate}", file=sys.stderr)
-        return 2
     t_start = time.monotonic()
-    gait = load_gait(gait_path(a.gait))  # fail early, here, on a bad gait file
-    if a.profile not in gait.profiles:
-        print(f"error: {gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})", file=sys.stderr)
+    option_name, out = "--gait", os.path.abspath(a.out)
+    try:  # fail early, here, before any process starts
+        gait = load_gait(gait_path(a.gait))
+        option_name = "--profile"
+        if a.profile not in gait.profiles:
+            raise ValueError(f"{gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})")
+        option_name = "--cycles"
+        if a.cycles is not None:
+            check_count(len(gait.start) + len(gait.cycle) * a.cycles + len(gait.end), load_geometry().max_keyframes,
+                        f"gait '{gait.name}' with {a.cycles} cycle(s)")
+        option_name = "--out"
+        os.makedirs(out, exist_ok=True)
+    except (ValueError, OSError) as e:
+        reason = f"cannot create {out}: {e.strerror}" if isinstance(e, OSError) else e
+        print(f"watschel-demo: error: argument {option_name}: {reason}", file=sys.stderr)
         return 2
 
     # 1. The reference: 3D-LIP with modified foot placement.
@@ -82,8 +91,6 @@ def main(argv=None) -> int:
         except RuntimeError as e:
             print(f"no offscreen OpenGL, report without MP4: {e}")
             video = False
-    out = os.path.abspath(a.out)
-    os.makedirs(out, exist_ok=True)
     for f in ("summary.json",):  # never report a previous run's numbers
         if os.path.exists(os.path.join(out, f)):
             os.remove(os.path.join(out, f))

@@ -8,10 +8,13 @@ twin (watschel_sim) everything but the physics preview works.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
 import webbrowser
+
+from watschel_core.cli import Parser
 
 
 def _port(text: str) -> int:
@@ -25,7 +28,7 @@ def _port(text: str) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="watschel-studio", description=__doc__.splitlines()[0])
+    ap = Parser(prog="watschel-studio", description=__doc__.splitlines()[0])
     ap.add_argument("--gait", default="paper",
                     help="gait file to edit, or a name in config/gaits/ (default: paper)")
     ap.add_argument("--port", type=_port, default=8080, help="HTTP port (default 8080; the next free one if taken)")
@@ -38,6 +41,9 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    if args.urdf is not None and (os.path.isdir(args.urdf) or not os.access(args.urdf, os.R_OK)):
+        print(f"watschel-studio: error: argument --urdf: cannot read {args.urdf!r}", file=sys.stderr)
+        return 2
     from watschel_core.config import ConfigError
 
     from .app import Studio
