@@ -429,6 +429,14 @@ NODES = {
 BASE = {"servo_bridge_node": ["port:=" + NO_PORT], "twin_node": ["video:=false"]}
 # Bad text for `-p name:=TEXT` at start (ROS YAML), beyond the runtime values above.
 START_EXTRA = ["", "[", "1.0e+300", ".nan"]
+# The values issue 12 found, tried first (hypothesis explicit examples) besides the drawn ones.
+ISSUE_START = {"twin_node": [("rate", "-1"), ("rate", "1.0e+9")],
+               "servo_bridge_node": [("timeout", ".nan"), ("reconnect_min", ".nan")],
+               "lip_node": [("t_sup", "300.0")], "keyframe_publisher": [("cycles", "1000000000")],
+               "ik_node": [("method", "closest")]}
+ISSUE_RUNTIME = {"lip_node": [("t_sup", 300.0)], "keyframe_publisher": [("cycles", 1_000_000_000)],
+                 "twin_node": [("rate", 1e9)], "servo_bridge_node": [("timeout", NAN_)]}
+START_WAIT = 15.0  # s for a node to refuse a bad start value (the twin loads its model in about 3 s)
 
 
 def _start_cases(key):
@@ -441,16 +449,19 @@ def _start_cases(key):
 @pytest.mark.parametrize("key", sorted(NODES))
 def test_node_bad_start_parameter_gives_no_traceback(key, tmp_path):
     """A bad `-p` at start: one line naming it and exit status 2, or (keyframe_publisher's gait content)
-    an error log naming it while the node keeps waiting. Never a traceback, never silence."""
+    an error log naming it while the node keeps waiting. Never a traceback, never silence (a node still
+    running without an error after START_WAIT took the value)."""
     name, module, _, _ = NODES[key]
 
     @hostile(max_examples=4)
     @given(pick=st.sampled_from(_start_cases(key)))
     def check(pick):
         param, text = pick
-        proc = LimitedNode(module, BASE.get(key, []) + [f"{param}:={text}"], tmp_path)
+        # (a second `-p` of the same name with another type is dropped by rcl without a word)
+        base = [b for b in BASE.get(key, []) if not b.startswith(f"{param}:=")]
+        proc = LimitedNode(module, base + [f"{param}:={text}"], tmp_path)
         try:
-            end = time.monotonic() + 25.0
+            end = time.monotonic() + START_WAIT
             while proc.proc.poll() is None and time.monotonic() < end and "[ERROR]" not in proc.output():
                 time.sleep(0.1)
             out = proc.output()
@@ -461,13 +472,15 @@ def test_node_bad_start_parameter_gives_no_traceback(key, tmp_path):
         assert "Traceback" not in out, f"{where}: traceback\n{out[-3000:]}"
         if code is None:  # still running: only with an error naming the parameter or its value
             errors = [line for line in out.splitlines() if "[ERROR]" in line]
-            assert errors, f"{where}: accepted at start (no error within 25 s):\n{out[-1500:]}"
+            assert errors, f"{where}: accepted at start (no error within {START_WAIT:g} s):\n{out[-1500:]}"
             assert any(param in line or text in line for line in errors), f"{where}: {errors}"
         else:
             assert code == 2, f"{where}: exit {code}, want 2:\n{out[-1500:]}"
             lines = [line for line in out.strip().splitlines() if line.strip()]
             assert any(param.split(".")[-1] in line or "rcl" in line for line in lines), f"{where}:\n{out[-1500:]}"
 
+    for pick in ISSUE_START.get(key, []):
+        check = example(pick=pick)(check)
     check()
 
 
@@ -502,6 +515,8 @@ def test_node_refuses_bad_runtime_values_and_keeps_running(key, tmp_path, ros_no
             now = client.value(param)
             assert _same(now, old), f"{where}: now {now!r}"
 
+        for pick in ISSUE_RUNTIME.get(key, []):
+            check = example(pick=pick)(check)
         check()
         out = proc.output()
         assert "Traceback" not in out, out[-3000:]
