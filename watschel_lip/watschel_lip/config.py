@@ -160,7 +160,7 @@ def validate(cfg: LipConfig) -> LipConfig:
 
 
 def default_config(name: str = "lip_paper.yaml") -> Path:
-    """config/<name> beside watschel.yaml (watschel_ik.config.config_dir: every config file is
+    """config/<name> beside watschel.yaml (watschel_core.config.config_dir: every config file is
     installed there)."""
     return config_dir() / name
 
