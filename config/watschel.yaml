@@ -33,8 +33,8 @@ servo_model:
 # is what fits with the stack margin (firmware/README.md); SAVE's EEPROM takes up to 144.
 # Keyframe times: the firmware stores each keyframe as the time step since the one before (and
 # keyframe 0 as its time since the start), a u16 of milliseconds: no step may be longer than
-# 65.535 s. That bounds every keyframe time too, to max_keyframes x max_step = 6553.5 s, far
+# 65.535 s. That bounds every keyframe time too, to max_keyframes x max_dt = 6553.5 s, far
 # inside the int32 seconds of a ROS Duration (which would wrap at 2^31 s).
 sequence:
   max_keyframes: 100
-  max_step: 65.535   # s, longest time from one keyframe to the next (and from t = 0 to keyframe 0)
+  max_dt: 65.535   # s, longest time from one keyframe to the next (and from t = 0 to keyframe 0)

@@ -65,11 +65,11 @@ def hostile(max_examples: int):
 
 def test_validate_names_the_keyframe_its_time_and_the_step_bound(geometry):
     q = np.array([[-0.3, 0.4, -0.3, 0.4]] * 3)
-    assert geometry.max_step == 65.535
+    assert geometry.max_dt == 65.535
     KeyframeSequence([1.0, 66.0, 131.535], q).validate(geometry)  # steps of 65 and 65.535 s: on the bound
     with pytest.raises(SequenceError, match=r"keyframe 2: time 2\.14748e\+09 s: the step from keyframe 1 is "
                                             r"2\.14748e\+09 s, more than the 65\.535 s the firmware stores "
-                                            r"\(sequence.max_step\)"):
+                                            r"\(sequence.max_dt\)"):
         KeyframeSequence([1.0, 2.0, 2.0**31], q).validate(geometry)
     with pytest.raises(SequenceError, match=r"keyframe 0: time 70 s: its time is 70 s, more than the 65\.535 s"):
         KeyframeSequence([70.0], q[:1]).validate(geometry)
@@ -92,12 +92,12 @@ def test_message_conversion_keeps_the_time_bounds():
         check_count(4_000_000_004, 100)
 
 
-def test_max_step_is_read_from_the_geometry_file(tmp_path):
+def test_max_dt_is_read_from_the_geometry_file(tmp_path):
     text = (ROOT / "config/watschel.yaml").read_text()
-    for bad, words in (("max_step: .nan", "'sequence.max_step' must be a finite number > 0"),
-                       ("max_step: -1.0", "'sequence.max_step' must be > 0"), ("max_step: fast", "finite number")):
+    for bad, words in (("max_dt: .nan", "'sequence.max_dt' must be a finite number > 0"),
+                       ("max_dt: -1.0", "'sequence.max_dt' must be > 0"), ("max_dt: fast", "finite number")):
         f = tmp_path / "watschel.yaml"
-        f.write_text(text.replace("max_step: 65.535", bad))
+        f.write_text(text.replace("max_dt: 65.535", bad))
         with pytest.raises(ConfigError, match=words):
             load_geometry(f)
 

@@ -214,7 +214,7 @@ def test_ik_node_method_at_runtime(start_node, ros_node):
 
 def test_ik_node_refuses_times_past_the_contract(start_node, ros_node):
     """Issue 12 item 11: a task keyframe at sec = 2^31 - 1 was republished with a wrapped negative sec.
-    The contract bounds every step by sequence.max_step (65.535 s, the firmware's u16 ms)."""
+    The contract bounds every step by sequence.max_dt (65.535 s, the firmware's u16 ms)."""
     from builtin_interfaces.msg import Duration
     from trajectory_msgs.msg import JointTrajectoryPoint
     node, _, ex = ros_node
@@ -227,6 +227,6 @@ def test_ik_node_refuses_times_past_the_contract(start_node, ros_node):
     pub.publish(msg)
     proc = start_node("watschel_ik.ik_node")
     assert proc.wait_for_output("rejected task sequence", 20), proc.output()
-    assert "keyframe 1: time 2.14748e+09 s" in proc.output() and "sequence.max_step" in proc.output()
+    assert "keyframe 1: time 2.14748e+09 s" in proc.output() and "sequence.max_dt" in proc.output()
     assert not spin_for(ex, lambda: got, 2.0)
     assert proc.proc.poll() is None

@@ -80,7 +80,7 @@ class Geometry:
     max_torque: float = 0.2
     max_speed: float = math.radians(50)
     max_keyframes: int = 128
-    max_step: float = math.inf  # s, longest time from one keyframe to the next (sequence.max_step)
+    max_dt: float = math.inf  # s, longest time from one keyframe to the next (sequence.max_dt)
     joint_names: tuple = JOINT_NAMES
     source: str = ""
 
@@ -112,7 +112,7 @@ def load_geometry(path: str | os.PathLike | None = None) -> Geometry:
         max_torque=get(data, "servo_model.max_torque", path, positive=True),
         max_speed=get(data, "servo_model.max_speed", path, positive=True),
         max_keyframes=get(data, "sequence.max_keyframes", path, kind=int, positive=True),
-        max_step=get(data, "sequence.max_step", path, positive=True),
+        max_dt=get(data, "sequence.max_dt", path, positive=True),
         source=str(path),
     )
 

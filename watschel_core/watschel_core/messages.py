@@ -28,14 +28,14 @@ def split_seconds(t: float) -> tuple[int, int]:
     return sec, nanosec
 
 
-def trajectory_msg(times, rows, names, frame_id: str = "", max_step: float | None = None):
+def trajectory_msg(times, rows, names, frame_id: str = "", max_dt: float | None = None):
     """A JointTrajectory with one point per keyframe: positions = rows[k], time_from_start = times[k].
 
     The times must keep the sequence contract (watschel_core.sequence.check_times: finite, t0 >= 0,
-    strictly increasing, no step longer than max_step, default sequence.max_step of config/watschel.yaml):
+    strictly increasing, no step longer than max_dt, default sequence.max_dt of config/watschel.yaml):
     SequenceError (a ValueError) naming the keyframe otherwise, and no message is built.
     """
-    check_times(times, load_geometry().max_step if max_step is None else max_step)
+    check_times(times, load_geometry().max_dt if max_dt is None else max_dt)
     msg = JointTrajectory()
     msg.header.frame_id = frame_id
     msg.joint_names = list(names)

@@ -1,9 +1,9 @@
 """The joint-space keyframe sequence: the contract every Watschel consumer shares.
 
 A sequence is N keyframes, each a time (s, strictly increasing, >= 0, no step longer than
-sequence.max_step) and joint angles (rad) in JOINT_NAMES order [δ11, δ12, δ21, δ22]. Playback semantics (docs/sequence.md), shared with the
-twin and the firmware: from the pose held at start to keyframe 0 over [0, t0], then linear from
-keyframe to keyframe, holding the last keyframe after its time.
+sequence.max_dt) and joint angles (rad) in JOINT_NAMES order [δ11, δ12, δ21, δ22]. Playback
+semantics (docs/sequence.md), shared with the twin and the firmware: from the pose held at start to
+keyframe 0 over [0, t0], then linear from keyframe to keyframe, holding the last keyframe after its time.
 """
 from __future__ import annotations
 
@@ -70,7 +70,7 @@ class KeyframeSequence:
             for j, name in enumerate(JOINT_NAMES):
                 if not math.isfinite(self.positions[k, j]):
                     raise SequenceError(f"keyframe {k}: {name} is not finite ({self.positions[k, j]})")
-        check_times(self.times, g.max_step)
+        check_times(self.times, g.max_dt)
         low = self.positions < g.lower - LIMIT_TOL
         high = self.positions > g.upper + LIMIT_TOL
         if low.any() or high.any():
@@ -117,9 +117,9 @@ def check_count(n: int, max_keyframes: int, what: str = "sequence") -> None:
                             f"(sequence.max_keyframes)")
 
 
-def check_times(times, max_step: float) -> None:
+def check_times(times, max_dt: float) -> None:
     """SequenceError naming the keyframe unless the times are finite, t0 >= 0, strictly increasing and no
-    step (t0 itself, then t_k - t_k-1) is longer than max_step s (sequence.max_step: the firmware's u16 ms)."""
+    step (t0 itself, then t_k - t_k-1) is longer than max_dt s (sequence.max_dt: the firmware's u16 ms)."""
     t = np.asarray(times, dtype=float).reshape(-1)
     prev = 0.0
     for k, tk in enumerate(t):
@@ -129,10 +129,10 @@ def check_times(times, max_step: float) -> None:
             raise SequenceError(f"keyframe 0: time {tk} s is negative")
         if k > 0 and tk <= prev:
             raise SequenceError(f"keyframe {k}: times must strictly increase, got {tk} s after {prev} s")
-        if tk - prev > max_step:
+        if tk - prev > max_dt:
             what = "its time" if k == 0 else f"the step from keyframe {k - 1}"
             raise SequenceError(f"keyframe {k}: time {tk:g} s: {what} is {tk - prev:g} s, more than the "
-                                f"{max_step:g} s the firmware stores (sequence.max_step)")
+                                f"{max_dt:g} s the firmware stores (sequence.max_dt)")
         prev = tk
 
 

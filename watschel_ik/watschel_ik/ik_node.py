@@ -28,7 +28,7 @@ def task_to_joint(msg, geometry, servos, method="grid") -> KeyframeSequence:
     if sorted(names) != sorted(POSE_NAMES):
         raise ValueError(f"joint_names must be {list(POSE_NAMES)} (any order), got {names}")
     check_count(len(times), geometry.max_keyframes, "task sequence")
-    check_times(times, geometry.max_step)  # before any IK: the contract's time bounds
+    check_times(times, geometry.max_dt)  # before any IK: the contract's time bounds
     poses = rows[:, [names.index(n) for n in POSE_NAMES]]
     try:
         q = inverse(poses, geometry, method=method, servos=servos)

@@ -107,7 +107,7 @@ def to_task_keyframes(plan: LipPlan, geometry: Geometry | None = None, hip_z=0.0
     x_scale: robot m per plan unit along x (0 = the geometric scale hip_z / z_c).
     Raises MappingError naming the keyframe when the IK cannot reach it, when the sequence would
     hold more than the geometry's sequence.max_keyframes, or when a time step would be longer than its
-    sequence.max_step (docs/sequence.md); hip_z must lie in (0, stretched leg + l3/2].
+    sequence.max_dt (docs/sequence.md); hip_z must lie in (0, stretched leg + l3/2].
     """
     geom = geometry or load_geometry()
     reach = max(geom.l11 + geom.l12, geom.l21 + geom.l22) + geom.l3 / 2  # stretched leg + half the hip bar
@@ -130,7 +130,7 @@ def to_task_keyframes(plan: LipPlan, geometry: Geometry | None = None, hip_z=0.0
 
     t_plan = np.append(np.arange(n_phases * m) * (plan.t_sup / m), plan.duration)
     try:
-        check_times(t_plan * tau, geom.max_step)
+        check_times(t_plan * tau, geom.max_dt)
     except SequenceError as e:
         raise MappingError(f"time scale {tau:.4g}: {e}") from None
     pos, _, k = plan.state(t_plan)
