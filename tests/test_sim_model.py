@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from watschel_core.config import ConfigError, config_dir, load_geometry
+from watschel_core.config import ConfigError, config_dir, load_geometry, load_servos
+from watschel_core.frames import FramePlayback, hold_pulses
 from watschel_core.sequence import KeyframeSequence
 from watschel_sim.description import URDF_NAME, description_dir, load_feet, load_parts
 from watschel_sim.mjcf import robot_spec
@@ -170,13 +171,45 @@ def test_servo_stops_at_the_torque_limit_against_an_obstacle():
     assert any(obstacle in (c.geom1, c.geom2) for c in twin.data.contact[:twin.data.ncon])
 
 
-def test_playback_targets_are_exactly_sample_t():
-    twin = Twin()
+def test_continuous_targets_are_exactly_sample_t():
+    twin = Twin(targets="continuous")
     seq = _random_sequence(np.random.default_rng(7), n=8, dt=0.3)
     run = twin.play(seq, settle=0.2)
     dt = twin.model.opt.timestep
+    assert run.target_source == "continuous"
     np.testing.assert_allclose(run.target, seq.sample(run.time - dt, start=twin.standing), atol=1e-12)
     assert np.abs(np.diff(run.ctrl, axis=0)).max() <= G.max_speed * dt + 1e-12
+
+
+def test_frame_targets_are_the_firmwares_pulses_held_for_each_frame():
+    """The default: each step's target is the pulse the firmware's player computes for that 20 ms frame."""
+    twin = Twin()
+    cal = load_servos()
+    seq = _random_sequence(np.random.default_rng(7), n=8, dt=0.3)
+    run = twin.play(seq, settle=0.2, stop_on_fall=False)
+    dt = twin.model.opt.timestep
+    assert run.target_source == "frames" and run.duration == pytest.approx(seq.duration + 0.2)
+    play = FramePlayback.from_sequence(seq, cal, start=hold_pulses(twin.standing, cal))
+    t = run.time - dt                                     # the time each step's target is applied from
+    n = np.rint(t * 1000).astype(int) // 20               # its servo frame
+    np.testing.assert_array_equal(cal.to_pulse_float(run.target).round(6), play.pulses_at(n))
+    np.testing.assert_allclose(run.target, play.sample(t), atol=1e-15)
+    # the pulse changes only at frame starts, and the last frame holds the last keyframe's pulses
+    changes = np.flatnonzero(np.any(np.diff(run.target, axis=0) != 0, axis=1)) + 1
+    assert np.all(n[changes] != n[changes - 1])
+    np.testing.assert_array_equal(cal.to_pulse_float(run.target[-1]).round(6), play.frames()[-1])
+    assert np.abs(np.diff(run.ctrl, axis=0)).max() <= G.max_speed * dt + 1e-12
+    # at frame starts it is sample(t) within 1 µs (keyframe and interpolation rounding, 0.5 µs each);
+    # in between it lags by up to a frame's worth of motion
+    at_start = np.isclose(t * 1000 % 20, 0, atol=1e-6) | np.isclose(t * 1000 % 20, 20, atol=1e-6)
+    held = np.abs(run.target - seq.sample(t, start=twin.standing)) * np.abs(cal.us_per_rad)   # µs
+    assert at_start.sum() == len(t) // 20 and held[at_start].max() <= 1 + 1e-6
+    assert held.max() > 10
+
+
+def test_target_source_is_checked():
+    with pytest.raises(ValueError, match="targets must be one of"):
+        Twin(targets="sample")
 
 
 def test_fall_and_blow_up_are_reported_not_hung():

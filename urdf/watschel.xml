@@ -151,10 +151,10 @@
     <joint name="left_lower_pin_joint_mimic" joint1="left_lower_pin_joint" joint2="left_knee_joint" polycoef="0 -1 0 0 0" solref="0.002" solimp="0.99 0.999" />
   </equality>
   <actuator>
-    <general name="right_hip_joint_act" joint="right_hip_joint" ctrlrange="-0.7853981633974483 0" ctrllimited="true" forcelimited="true" forcerange="-0.2 0.2" input="pos" biastype="affine" gainprm="3" biasprm="0 -3 1" />
-    <general name="right_knee_joint_act" joint="right_knee_joint" ctrlrange="0 0.7853981633974483" ctrllimited="true" forcelimited="true" forcerange="-0.2 0.2" input="pos" biastype="affine" gainprm="3" biasprm="0 -3 1" />
-    <general name="left_hip_joint_act" joint="left_hip_joint" ctrlrange="-0.7853981633974483 0" ctrllimited="true" forcelimited="true" forcerange="-0.2 0.2" input="pos" biastype="affine" gainprm="3" biasprm="0 -3 1" />
-    <general name="left_knee_joint_act" joint="left_knee_joint" ctrlrange="0 0.7853981633974483" ctrllimited="true" forcelimited="true" forcerange="-0.2 0.2" input="pos" biastype="affine" gainprm="3" biasprm="0 -3 1" />
+    <general name="right_hip_joint_act" joint="right_hip_joint" ctrlrange="-0.7853981633974483 0" ctrllimited="true" forcelimited="true" forcerange="-0.2 0.2" input="pos" biastype="affine" gainprm="3" biasprm="0 -3 -0.05" />
+    <general name="right_knee_joint_act" joint="right_knee_joint" ctrlrange="0 0.7853981633974483" ctrllimited="true" forcelimited="true" forcerange="-0.2 0.2" input="pos" biastype="affine" gainprm="3" biasprm="0 -3 -0.05" />
+    <general name="left_hip_joint_act" joint="left_hip_joint" ctrlrange="-0.7853981633974483 0" ctrllimited="true" forcelimited="true" forcerange="-0.2 0.2" input="pos" biastype="affine" gainprm="3" biasprm="0 -3 -0.05" />
+    <general name="left_knee_joint_act" joint="left_knee_joint" ctrlrange="0 0.7853981633974483" ctrllimited="true" forcelimited="true" forcerange="-0.2 0.2" input="pos" biastype="affine" gainprm="3" biasprm="0 -3 -0.05" />
   </actuator>
   <sensor>
     <subtreecom body="base_link" name="com" />

@@ -8,9 +8,15 @@
 
 The model is the generated MJCF of the foot design (urdf/scene.xml, urdf/feet/scene_<design>.xml;
 watschel_sim.model.load_spec): building a Twin reads a file and compiles it, nothing is rebuilt.
-Servo targets are exactly `KeyframeSequence.sample(t)`; the servo model then limits the target's
-rate to max_speed (50 deg/s, config/watschel.yaml) and the actuator force to max_torque (0.2 N m).
-Stepping runs in C (mujoco.rollout) in chunks, so a run is fast and a fall or blow-up ends it early.
+
+The servos get what the firmware sends (targets="frames", the default): the sequence's integer-µs
+keyframe pulses (config/servos.yaml), each servo frame's pulse by the firmware's integer interpolation
+and rounding, held for its 20 ms (watschel_core.frames.FramePlayback, docs/frames.md). With
+targets="continuous" they get `KeyframeSequence.sample(t)` every step instead (for comparison).
+The servo model (`Twin.servo`, watschel_sim.model.ServoModel) then delays the pulse by its latency,
+ignores changes within its deadband, limits the set point's speed, and its actuator's gain, damping
+and torque limit act on the joint. Stepping runs in C (mujoco.rollout) in chunks, so a run is fast
+and a fall or blow-up ends it early.
 """
 from __future__ import annotations
 
@@ -22,12 +28,27 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from watschel_core.config import Geometry, load_geometry
+from watschel_core.config import Geometry, ServoCalibration, load_geometry, load_servos
+from watschel_core.frames import FramePlayback, hold_pulses
 
 from .description import load_feet
-from .model import TwinConfig, apply_config, free_joint_qpos, hinge_map, load_spec, load_twin_config, stand_qpos, standing_joints
+from .model import (
+    ServoModel,
+    TwinConfig,
+    apply_config,
+    apply_servo,
+    free_joint_qpos,
+    hinge_map,
+    load_servo,
+    load_spec,
+    load_twin_config,
+    servo_setpoints,
+    stand_qpos,
+    standing_joints,
+)
 
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+TARGETS = ("frames", "continuous")   # where the servo targets come from: the firmware's frames, or sample(t)
 _INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 
 
@@ -41,8 +62,8 @@ class Run:
     """What one playback recorded, one row per physics step (SI units, world frame: x forward, z up)."""
 
     time: np.ndarray        # (N,) s since playback start
-    target: np.ndarray      # (N, 4) sample(t): servo targets, JOINT_NAMES order
-    ctrl: np.ndarray        # (N, 4) targets after the servo's speed limit (the actuator set points)
+    target: np.ndarray      # (N, 4) servo targets sent (frames: the held frame pulse as an angle), JOINT_NAMES order
+    ctrl: np.ndarray        # (N, 4) set points after the servo's latency, deadband and speed limit
     joints: np.ndarray      # (N, 4) servo joint angles
     joint_vel: np.ndarray   # (N, 4) servo joint velocities (rad/s)
     hinges: np.ndarray      # (N, H) every hinge joint (mimic ones included), hinge_names order
@@ -54,6 +75,8 @@ class Run:
     torque: np.ndarray      # (N, 4) actuator torques (N m)
     hinge_names: list = field(default_factory=list)
     foot: str = ""
+    servo: ServoModel | None = None   # the servo model it ran with
+    target_source: str = ""           # "frames" or "continuous"
     fell: bool = False
     fall_time: float | None = None
     blew_up: bool = False
@@ -87,7 +110,8 @@ class Run:
                   ("time", "target", "ctrl", "joints", "joint_vel", "hinges", "gcom", "com_z", "base_pos",
                    "base_quat", "contacts", "torque")}
         last = runs[-1]
-        return Run(**arrays, hinge_names=first.hinge_names, foot=first.foot, fell=any(r.fell for r in runs),
+        return Run(**arrays, hinge_names=first.hinge_names, foot=first.foot, servo=first.servo,
+                   target_source=first.target_source, fell=any(r.fell for r in runs),
                    fall_time=next((r.fall_time for r in runs if r.fell), None), blew_up=any(r.blew_up for r in runs),
                    message=next((r.message for r in runs if r.message != "ok"), last.message),
                    wall_time=sum(r.wall_time for r in runs))
@@ -99,20 +123,55 @@ def tilt_of(quat) -> np.ndarray:
     return np.arccos(np.clip(c, -1.0, 1.0))
 
 
+class _Command:
+    """What the firmware sends from t0 (absolute sim time) on, as pulses (n, 4) float µs.
+
+    pulses_of(t - t0): a sequence's pulses (its own negative times give its start pose); None: `held`
+    from t0 on. Before t0 the command that came before answers (one level: the servo's latency looks
+    back at most a few frames), else `held`.
+    """
+
+    def __init__(self, t0: float, held, pulses_of=None, before: "_Command | None" = None):
+        self.t0, self.held, self.pulses_of, self.before = t0, np.asarray(held, float), pulses_of, before
+
+    def detached(self) -> "_Command":
+        return _Command(self.t0, self.held, self.pulses_of)
+
+    def pulses(self, t) -> np.ndarray:
+        t = np.asarray(t, float)
+        if self.pulses_of is None:
+            out = np.broadcast_to(self.held, t.shape + (4,)).copy()
+        else:
+            out = np.asarray(self.pulses_of(t - self.t0), float)
+        early = t < self.t0 - 1e-9
+        if self.before is not None and early.any():
+            out[early] = self.before.pulses(t[early])
+        return out
+
+
 class Twin:
     """The twin of one foot design. Headless; `model`/`data` are plain MuJoCo objects.
 
     foot: a design of config/feet.yaml (default: its `default`); its generated scene is loaded.
     config: twin.yaml's parameters (default: config/twin.yaml, which the files were generated from);
         one given here is applied to the loaded model (watschel_sim.model.apply_config).
-    geometry: the robot sequences are checked against, and its servo speed limit.
+    geometry: the robot sequences are checked against (joint limits, keyframe capacity).
     spec: an MjSpec to compile instead (e.g. `load_spec()` edited into a fixed-base rig).
+    targets: "frames" (what the firmware plays, default) or "continuous" (sample(t) every step).
+    servo: the servo model (default: load_servo(), the nominal or identified one); `twin.servo = ...`
+        replaces it, `twin.max_step` is its speed limit per step.
+    calibration: the angle <-> pulse map (default: config/servos.yaml).
     """
 
     def __init__(self, foot: str | None = None, config: TwinConfig | None = None,
-                 geometry: Geometry | None = None, spec: mujoco.MjSpec | None = None):
+                 geometry: Geometry | None = None, spec: mujoco.MjSpec | None = None, *, targets: str = "frames",
+                 servo: ServoModel | None = None, calibration: ServoCalibration | None = None):
+        if targets not in TARGETS:
+            raise ValueError(f"targets must be one of {list(TARGETS)}, got {targets!r}")
+        self.target_source = targets
         self.config = config or load_twin_config()
         self.geometry = geometry or load_geometry()
+        self.calibration = calibration or load_servos()
         self.foot = foot or load_feet().default
         if spec is None:
             spec = load_spec(self.foot)
@@ -131,14 +190,40 @@ class Twin:
         self._sens = {m.sensor(k).name: slice(m.sensor_adr[k], m.sensor_adr[k] + m.sensor_dim[k])
                       for k in range(m.nsensor)}
         self._nstate = mujoco.mj_stateSize(m, STATE)
-        self.max_step = self.geometry.max_speed * m.opt.timestep  # rad per step (servo speed limit)
+        self.servo = servo if servo is not None else load_servo(self.config, self.geometry)
         self.standing = standing_joints(self.config, self.geometry)
         self._seq = None
         self._seq_t0 = 0.0
-        self._seq_start = None
-        self._target = self.standing.copy()
-        self._ctrl = self.standing.copy()
         self.reset()
+
+    # ------------------------------------------------------------------ the servo
+    @property
+    def servo(self) -> ServoModel:
+        """The servo model in use; setting it writes its gain, damping and torque limit into the model."""
+        return self._servo
+
+    @servo.setter
+    def servo(self, servo: ServoModel) -> None:
+        if not isinstance(servo, ServoModel):
+            raise TypeError(f"servo must be a ServoModel, got {type(servo).__name__}")
+        apply_servo(self.model, servo, self.joint_names)
+        self._servo = servo
+
+    @property
+    def max_step(self) -> float:
+        """The servo speed limit per physics step (rad); setting it sets the servo's speed."""
+        return self._servo.speed * self.model.opt.timestep
+
+    @max_step.setter
+    def max_step(self, value: float) -> None:
+        self.servo = self._servo.replace(speed=value / self.model.opt.timestep)
+
+    def pulses_of_pose(self, q) -> np.ndarray:
+        """The pulses (4,) float µs that hold pose q (rad): integers within the hard limits with targets="frames"."""
+        q = np.asarray(q, float).reshape(4)
+        if self.target_source == "frames":
+            return hold_pulses(q, self.calibration).astype(float)
+        return self.calibration.to_pulse_float(q)
 
     # ------------------------------------------------------------------ state
     @property
@@ -150,8 +235,11 @@ class Twin:
         q = self.standing if q is None else np.asarray(q, float).reshape(4)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = stand_qpos(self.model, q, xy, self.joint_names)
-        self._target = q.copy()
-        self._ctrl = q.copy()
+        p = self.pulses_of_pose(q)
+        self._cmd = _Command(self.time, p)   # the pose's pulses, sent from now on and before
+        self._sent = p.copy()                # the pulses sent in the last step
+        self._acted = p.copy()               # the pulses the servo acts on (deadband state)
+        self._ctrl = q.copy()                # the set point: where the servo stands
         self.data.ctrl[self._act] = q
         self._seq = None
         mujoco.mj_forward(self.model, self.data)
@@ -183,35 +271,49 @@ class Twin:
         return self.sensor("com")[:2]
 
     # ------------------------------------------------------------------ playback
+    def next_frame(self) -> float:
+        """When a command given now takes over: frames, the next servo frame start (the firmware's frames
+        count from boot, here from t = 0; PLAY starts at a frame); continuous, now."""
+        if self.target_source != "frames":
+            return self.time
+        frame_us = round(self.calibration.frame_period * 1e6)
+        return -(-round(self.time * 1e6) // frame_us) * frame_us * 1e-6
+
     def start(self, seq, start=None) -> None:
-        """Begin playing `seq` now: target(t) = seq.sample(t - now, start), start = the target held so far."""
+        """Play `seq` from the next frame (a PLAY now), from `start` (rad; default the pulses sent so far).
+
+        frames: FramePlayback of seq's wire keyframes from the start pose's pulses, frame 0 at
+        next_frame(); until then the previous command goes on. continuous: seq.sample(t - now, start).
+        Run.time counts from now. ValueError (SequenceError) names what is wrong before anything changes.
+        """
         seq.validate(self.geometry)
+        held = self._sent.copy() if start is None else self.pulses_of_pose(start)
+        cal = self.calibration
+        if self.target_source == "frames":
+            play = FramePlayback.from_sequence(seq, cal, repeat=1, start=held.astype(np.int64))
+
+            def pulses_of(t):
+                return play.sample_pulses(t).astype(float)
+        else:
+            start_q = cal.to_angle(held)
+
+            def pulses_of(t):
+                return cal.to_pulse_float(seq.sample(t, start=start_q))
+        self._cmd = _Command(self.next_frame(), held, pulses_of, before=self._cmd.detached())
         self._seq = seq
         self._seq_t0 = self.time
-        self._seq_start = self._target.copy() if start is None else np.asarray(start, float).reshape(4)
 
     @property
     def playing(self) -> bool:
         return self._seq is not None and self.time - self._seq_t0 < self._seq.duration
 
-    def targets(self, times) -> np.ndarray:
-        """Servo targets (n, 4) at absolute sim times: sample(t) of the current sequence, else the held target."""
-        times = np.asarray(times, float)
-        if self._seq is None:
-            return np.broadcast_to(self._target, times.shape + (4,)).copy()
-        return self._seq.sample(times - self._seq_t0, start=self._seq_start)
+    def pulses(self, times) -> np.ndarray:
+        """The pulses (n, 4) float µs sent at absolute sim times (integers with targets="frames")."""
+        return self._cmd.pulses(times)
 
-    def _rate_limit(self, targets: np.ndarray) -> np.ndarray:
-        """The servo speed limit: each set point moves at most max_speed * timestep per step."""
-        d = self.max_step
-        c = [float(v) for v in self._ctrl]
-        out = np.empty_like(targets)
-        for k, row in enumerate(targets.tolist()):
-            for j in range(4):
-                e = row[j] - c[j]
-                c[j] += d if e > d else (-d if e < -d else e)
-            out[k] = c
-        return out
+    def targets(self, times) -> np.ndarray:
+        """Servo targets (n, 4) rad sent at absolute sim times: the pulses through the calibration."""
+        return self.calibration.to_angle(self.pulses(times))
 
     def advance(self, seconds: float) -> Run:
         """Step `seconds` of sim time (rounded to whole steps) and record every step."""
@@ -219,8 +321,12 @@ class Twin:
         n = max(1, int(round(seconds / m.opt.timestep)))
         wall = _time.perf_counter()
         times = self.time + m.opt.timestep * np.arange(n)  # ctrl of step k is applied from times[k]
-        target = self.targets(times)
-        ctrl = self._rate_limit(target)
+        sent = self.pulses(times)
+        late = self._servo.latency_frames * self.calibration.frame_period
+        received = self.pulses(times - late) if late else sent
+        ctrl, acted, _ = servo_setpoints(received, self._servo, m.opt.timestep, self.calibration.to_angle,
+                                         self._acted, self._ctrl)
+        target = self.calibration.to_angle(sent)
         full = np.tile(d.ctrl, (n, 1))
         full[:, self._act] = ctrl
         state0 = np.empty(self._nstate)
@@ -238,8 +344,7 @@ class Twin:
         else:
             mujoco.mj_setState(m, d, states[-1], STATE)
             mujoco.mj_forward(m, d)
-        self._target = target[-1].copy()
-        self._ctrl = ctrl[-1].copy()
+        self._sent, self._acted, self._ctrl = sent[n - 1].copy(), acted[n - 1].copy(), ctrl[-1].copy()
         qpos = states[:, 1:1 + m.nq]
         qvel = states[:, 1 + m.nq:1 + m.nq + m.nv]
         s = self._sens
@@ -250,7 +355,8 @@ class Twin:
                   contacts=np.column_stack([sens[:, s["right_foot_touch"]][:, 0] > 0,
                                             sens[:, s["left_foot_touch"]][:, 0] > 0]),
                   torque=np.column_stack([sens[:, s[f"{j}_torque"]][:, 0] for j in self.joint_names]),
-                  hinge_names=list(self.hinge_names), foot=self.foot)
+                  hinge_names=list(self.hinge_names), foot=self.foot, servo=self._servo,
+                  target_source=self.target_source)
         if blew:
             run.blew_up = True
             run.message = f"numerical blow-up (non-finite state or bad accelerations) at t = {self.time:.4f} s"
@@ -273,7 +379,7 @@ class Twin:
         """
         if reset:
             self.reset()
-        self.start(seq, start=self._target)
+        self.start(seq)
         total = (seq.duration if duration is None else duration) + settle
         runs, done = [], 0.0
         while done < total - 1e-12:
@@ -286,9 +392,9 @@ class Twin:
         return Run.concat(runs)
 
     def hold(self, seconds: float, q=None) -> Run:
-        """Hold servo angles q (default: the current target) for `seconds`."""
-        if q is not None:
-            self._target = np.asarray(q, float).reshape(4)
+        """Send the pulses of servo angles q (default: those sent now) from the next frame on, for `seconds`."""
+        held = self._sent.copy() if q is None else self.pulses_of_pose(q)
+        self._cmd = _Command(self.next_frame(), held, before=self._cmd.detached())
         self._seq = None
         runs, done = [], 0.0
         while done < seconds - 1e-12:
