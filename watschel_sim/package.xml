@@ -22,6 +22,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-ruamel.yaml</exec_depend>
   <!-- PyPI: mujoco==4.0.1, numpy-stl, imageio, imageio-ffmpeg (requirements.txt) -->
 
