@@ -36,7 +36,7 @@ def _bench_twin(servo=None, targets="frames"):
     spec.delete(spec.joint(FREE_JOINT))
     spec.delete(spec.key("stand"))
     spec.body("base_link").pos = [0, 0, 0.3]
-    return Twin(spec=spec, servo=servo, targets=targets)
+    return Twin(spec=spec, servo=servo or NOMINAL, targets=targets)
 
 
 def _step(twin, joint=0, to=None, rest=0.3, seconds=1.0, q0=None):
@@ -59,8 +59,9 @@ def test_nominal_servo_and_ranges_come_from_the_config():
     for p in SERVO_PARAMS:
         low, high = r[p]
         assert low <= getattr(NOMINAL, p) <= high, p
-    twin = Twin()
-    assert twin.servo == NOMINAL and twin.max_step == pytest.approx(G.max_speed * CFG.timestep)
+    assert Twin().servo == load_servo()   # nominal, unless config/servo_identified.yaml replaces it
+    twin = Twin(servo=NOMINAL)
+    assert twin.max_step == pytest.approx(G.max_speed * CFG.timestep)
     m = twin.model
     for name in G.joint_names:   # the compiled model carries the servo's gain, damping and torque limit
         a = m.actuator(f"{name}_act").id
@@ -98,7 +99,7 @@ def test_pick_checks_options_against_the_plausible_range():
 
 def test_scaled_servo_and_max_step_change_the_speed():
     """walk.perturbed_twin scales twin.max_step; twin.servo = twin.servo.scaled(speed=f) is the same."""
-    twin = Twin()
+    twin = Twin(servo=NOMINAL)
     twin.max_step *= 0.9
     assert twin.servo.speed == pytest.approx(0.9 * G.max_speed) and twin.servo.kp == NOMINAL.kp
     other = Twin(servo=NOMINAL.scaled(speed=0.9, torque=1.1))

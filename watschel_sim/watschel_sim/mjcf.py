@@ -11,8 +11,8 @@ source of the scene (floor, light, sky).
 
 MuJoCo's XML writer rounds numbers to 6 significant digits (masses would move by 1e-6, the standing
 keyframe by 3e-7 rad). `mjcf_text` puts every number back at full precision from the spec (shortest
-round-trip decimal), writes inertials as the spec's `fullinertia` and actuator bias as the damping
-ratio, so the model loaded from the file is the one built here bit for bit (tests/test_sim_model.py).
+round-trip decimal), writes inertials as the spec's `fullinertia` and actuator bias as the spec's
+(kp, kv), so the model loaded from the file is the one built here bit for bit (tests/test_sim_model.py).
 """
 from __future__ import annotations
 
@@ -176,7 +176,7 @@ def robot_spec(design: FootDesign, config: TwinConfig, geometry: Geometry, parts
 # ----------------------------------------------------------------------------- exact MJCF text
 FIELD = {"polycoef": "data", "actuatorfrcrange": "actfrcrange"}  # MJCF attribute -> spec field, where they differ
 WHOLE = {"size"}     # written in full (MuJoCo's writer drops trailing sizes, which then load as 0.005)
-COMPILED = {"biasprm"}  # to_xml writes the compiled kv, the spec the damping ratio it came from
+COMPILED = {"biasprm"}  # to_xml writes a compiled kv where the spec holds a damping ratio (twin.yaml gives kv)
 
 
 def _num(x, single: bool) -> str:
