@@ -274,7 +274,22 @@ def _deadband_search(rig: HornRig, step: StepResponse, servo: ServoModel, x: np.
         rms[db] = float(np.sqrt(np.mean((sim - step.angle) ** 2)))
     best = min(rms, key=rms.get)
     same = [db for db in rms if abs(rms[db] - rms[best]) <= 1e-12 * max(rms[best], 1e-30)]
-    return best, (min(same) - 1 if min(same) > 0 else 0, max(same)), rms[best]
+    return best, (min(same) - 1 if min(same) > 0 else 0, max(same))   # every real value in it acts alike
+
+
+def _fit_deadband(rig: HornRig, step: StepResponse, servo: ServoModel, x: np.ndarray, nominal: ServoModel,
+                  high: float) -> tuple:
+    """(servo, x, interval, identified): the deadband searched, the dynamics refitted with it; the
+    interval's midpoint where the recording bounds it, else the nominal deadband and a note."""
+    best, interval = _deadband_search(rig, step, servo, x, high)
+    if best > 0:
+        x, _ = _fit_continuous(rig, step, servo.replace(deadband=best), x)
+        servo = servo.replace(**{k: math.exp(v) for k, v in zip(FITTED, x[2:])})
+    if interval[1] < high:
+        return servo.replace(deadband=(interval[0] + interval[1]) / 2), x, interval, None
+    note = (f"deadband not identified: every value from {interval[0]:g} to {high:g} us explains the recording "
+            f"(record {'larger' if interval[0] > 0 else 'smaller'} small steps); kept {nominal.deadband:g} us")
+    return servo.replace(deadband=nominal.deadband), x, interval, note
 
 
 def identify(step: StepResponse, config: TwinConfig | None = None, load_inertia: float = 0.0,
@@ -284,7 +299,8 @@ def identify(step: StepResponse, config: TwinConfig | None = None, load_inertia:
     ranges; fixed where given) to a step response. Torque stays that of `base` (default nominal)."""
     cfg = config or load_twin_config()
     ranges = cfg.servo_ranges
-    base = (base or nominal_servo(cfg, load_geometry())).replace(deadband=0)
+    nominal = base or nominal_servo(cfg, load_geometry())
+    base = nominal.replace(deadband=0)
     rig = HornRig(cfg, load_inertia)
     offset, slope = _static_map(step)
     speed0 = _speed_guess(step, slope, ranges["speed"])
@@ -296,20 +312,13 @@ def identify(step: StepResponse, config: TwinConfig | None = None, load_inertia:
     x = fits[latency][0]
     servo = base.replace(latency_frames=latency, **{k: math.exp(v) for k, v in zip(FITTED, x[2:])})
     notes = [f"torque not identifiable from a free horn: kept {servo.torque:g} N m"]
+    identified = [*FITTED] + (["latency_frames"] if latency_frames is None else [])
     if deadband is None:
-        db, interval, _ = _deadband_search(rig, step, servo, x, ranges["deadband"][1])
-        if db > 0:   # refit the dynamics with it
-            x, _ = _fit_continuous(rig, step, servo.replace(deadband=db), x)
-            servo = servo.replace(deadband=(interval[0] + interval[1]) / 2,
-                                  **{k: math.exp(v) for k, v in zip(FITTED, x[2:])})
+        servo, x, interval, note = _fit_deadband(rig, step, servo, x, nominal, ranges["deadband"][1])
+        identified += ["deadband"] if note is None else []
+        notes += [note] if note else []
     else:
         servo, interval = servo.replace(deadband=deadband), (deadband, deadband)
-    identified = [*FITTED] + (["latency_frames"] if latency_frames is None else []) + \
-        (["deadband"] if deadband is None and interval[1] < ranges["deadband"][1] else [])
-    if deadband is None and "deadband" not in identified:
-        notes.append(f"deadband not identified: every value >= {interval[0]:g} us explains the recording "
-                     "(record smaller steps)")
-        servo = servo.replace(deadband=base.deadband)
     rms = float(np.sqrt(np.mean((rig.simulate(servo, step.time, step.pulse, x[0], x[1]) - step.angle) ** 2)))
     return Identification(servo.replace(source=f"identified from {step.source}"), tuple(identified), float(x[0]),
                           float(x[1]), rms, interval, {int(L): f[1] for L, f in fits.items()}, notes, step.source)

@@ -315,17 +315,22 @@ class Twin:
         """Servo targets (n, 4) rad sent at absolute sim times: the pulses through the calibration."""
         return self.calibration.to_angle(self.pulses(times))
 
+    def _servo_path(self, times):
+        """For steps applied from `times`: (pulses sent (n, 4), pulses acted on, set points (n, 4) rad)."""
+        sent = self.pulses(times)
+        late = self._servo.latency_frames * self.calibration.frame_period
+        received = self.pulses(times - late) if late else sent   # the pulse takes effect late
+        ctrl, acted, _ = servo_setpoints(received, self._servo, self.model.opt.timestep, self.calibration.to_angle,
+                                         self._acted, self._ctrl)
+        return sent, acted, ctrl
+
     def advance(self, seconds: float) -> Run:
         """Step `seconds` of sim time (rounded to whole steps) and record every step."""
         m, d = self.model, self.data
         n = max(1, int(round(seconds / m.opt.timestep)))
         wall = _time.perf_counter()
         times = self.time + m.opt.timestep * np.arange(n)  # ctrl of step k is applied from times[k]
-        sent = self.pulses(times)
-        late = self._servo.latency_frames * self.calibration.frame_period
-        received = self.pulses(times - late) if late else sent
-        ctrl, acted, _ = servo_setpoints(received, self._servo, m.opt.timestep, self.calibration.to_angle,
-                                         self._acted, self._ctrl)
+        sent, acted, ctrl = self._servo_path(times)
         target = self.calibration.to_angle(sent)
         full = np.tile(d.ctrl, (n, 1))
         full[:, self._act] = ctrl
@@ -345,18 +350,7 @@ class Twin:
             mujoco.mj_setState(m, d, states[-1], STATE)
             mujoco.mj_forward(m, d)
         self._sent, self._acted, self._ctrl = sent[n - 1].copy(), acted[n - 1].copy(), ctrl[-1].copy()
-        qpos = states[:, 1:1 + m.nq]
-        qvel = states[:, 1 + m.nq:1 + m.nq + m.nv]
-        s = self._sens
-        run = Run(time=states[:, 0] - (self._seq_t0 if self._seq is not None else 0.0), target=target, ctrl=ctrl,
-                  joints=qpos[:, self._qadr], joint_vel=qvel[:, self._vadr], hinges=qpos[:, self.hinge_qadr],
-                  gcom=sens[:, s["com"]][:, :2], com_z=sens[:, s["com"]][:, 2], base_pos=sens[:, s["base_pos"]],
-                  base_quat=sens[:, s["base_quat"]],
-                  contacts=np.column_stack([sens[:, s["right_foot_touch"]][:, 0] > 0,
-                                            sens[:, s["left_foot_touch"]][:, 0] > 0]),
-                  torque=np.column_stack([sens[:, s[f"{j}_torque"]][:, 0] for j in self.joint_names]),
-                  hinge_names=list(self.hinge_names), foot=self.foot, servo=self._servo,
-                  target_source=self.target_source)
+        run = self._record(states, sens, target, ctrl)
         if blew:
             run.blew_up = True
             run.message = f"numerical blow-up (non-finite state or bad accelerations) at t = {self.time:.4f} s"
@@ -370,6 +364,21 @@ class Twin:
                                f"hip height {run.base_pos[k, 2]:.4f} m")
         run.wall_time = _time.perf_counter() - wall
         return run
+
+    def _record(self, states, sens, target, ctrl) -> Run:
+        """The Run of rolled-out states and sensor rows."""
+        m, s = self.model, self._sens
+        qpos = states[:, 1:1 + m.nq]
+        qvel = states[:, 1 + m.nq:1 + m.nq + m.nv]
+        return Run(time=states[:, 0] - (self._seq_t0 if self._seq is not None else 0.0), target=target, ctrl=ctrl,
+                   joints=qpos[:, self._qadr], joint_vel=qvel[:, self._vadr], hinges=qpos[:, self.hinge_qadr],
+                   gcom=sens[:, s["com"]][:, :2], com_z=sens[:, s["com"]][:, 2], base_pos=sens[:, s["base_pos"]],
+                   base_quat=sens[:, s["base_quat"]],
+                   contacts=np.column_stack([sens[:, s["right_foot_touch"]][:, 0] > 0,
+                                             sens[:, s["left_foot_touch"]][:, 0] > 0]),
+                   torque=np.column_stack([sens[:, s[f"{j}_torque"]][:, 0] for j in self.joint_names]),
+                   hinge_names=list(self.hinge_names), foot=self.foot, servo=self._servo,
+                   target_source=self.target_source)
 
     def play(self, seq, duration: float | None = None, reset: bool = True, settle: float = 0.0,
              chunk: float = 0.25, stop_on_fall: bool = True) -> Run:
