@@ -96,7 +96,7 @@ def read_step_response(path: str | os.PathLike) -> StepResponse:
     """Read a step-response CSV; ValueError naming the line and column of the first bad cell."""
     path = Path(path)
     try:
-        lines = path.read_text().splitlines()
+        lines = path.read_text(encoding="utf-8-sig").splitlines()   # spreadsheet exports may start with a BOM
     except OSError as e:
         raise ValueError(f"{path}: cannot read: {e.strerror or e}") from None
     rows = [(k + 1, r) for k, r in enumerate(csv.reader(lines)) if r and not r[0].lstrip().startswith("#")]
