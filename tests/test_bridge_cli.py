@@ -9,6 +9,7 @@ import time
 import pytest
 
 from conftest_firmware import ROOT
+from watschel_keyframes.gait import load_gait
 
 
 def cli(*args, timeout=60):
@@ -23,18 +24,19 @@ def one_line(r):
 
 
 @pytest.mark.parametrize("option, value, text", [
-    ("--timeout", "0", "--timeout must be in (0, 60]"),
-    ("--timeout", "-1", "--timeout must be in (0, 60]"),
-    ("--timeout", "inf", "--timeout must be a finite number"),
-    ("--timeout", "nan", "--timeout must be a finite number"),
-    ("--timeout", "1e300", "--timeout must be in (0, 60]"),
-    ("--retries", "-1", "--retries must be in [0, 100]"),
-    ("--baud", "-9600", "--baud must be in [1, 921600]"),
-    ("--baud", "0", "--baud must be in [1, 921600]"),
-    ("--baud", "fast", "--baud: invalid int value"),
-    ("--repeat", "70000", "--repeat must be in [0, 65535]"),
-    ("--seq-id", "-1", "--seq-id must be in [0, 65535]"),
-    ("--cycles", "-2", "--cycles must be >= 0"),
+    ("--timeout", "0", "argument --timeout: must be in (0, 60] s, got 0.0"),
+    ("--timeout", "-1", "argument --timeout: must be in (0, 60] s"),
+    ("--timeout", "inf", "argument --timeout: must be a finite number in (0, 60] s, got inf"),
+    ("--timeout", "nan", "argument --timeout: must be a finite number in (0, 60] s, got nan"),
+    ("--timeout", "1e300", "argument --timeout: must be in (0, 60] s"),
+    ("--retries", "-1", "argument --retries: must be an integer in [0, 100], got -1"),
+    ("--baud", "-9600", "argument --baud: must be an integer in [1, 921600], got -9600"),
+    ("--baud", "0", "argument --baud: must be an integer in [1, 921600]"),
+    ("--baud", "fast", "argument --baud: must be an integer in [1, 921600], got 'fast'"),
+    ("--repeat", "70000", "argument --repeat: must be an integer in [0, 65535]"),
+    ("--seq-id", "-1", "argument --seq-id: must be an integer in [0, 65535]"),
+    ("--cycles", "-2", "argument --cycles: must be an integer in [0, 100]"),
+    ("--cycles", "1000000000", "argument --cycles: must be an integer in [0, 100]"),
 ])
 def test_bad_numbers(option, value, text):
     r = cli("status", "--port", "/dev/nonexistent", option, value)
@@ -48,24 +50,22 @@ def test_missing_arguments_are_one_line():
     assert r.returncode == 2 and "upload needs --gait" in one_line(r)
 
 
-def test_cycles_checked_before_anything_is_built(tmp_path):
-    """Item 8: a billion cycles is refused at once (it was a MemoryError after gigabytes)."""
+def test_cycles_checked_before_anything_is_built(tmp_path, geometry):
+    """Item 8: more cycles than the firmware holds keyframes is refused at once (a billion was a
+    MemoryError after gigabytes), whether from --cycles or from the gait file."""
+    gait = load_gait("paper")
+    most = (geometry.max_keyframes - len(gait.start) - len(gait.end)) // len(gait.cycle)
     t0 = time.monotonic()
-    r = cli("upload", "--port", "/dev/nonexistent", "--gait", "paper", "--cycles", "1000000000")
+    r = cli("upload", "--port", "/dev/nonexistent", "--gait", "paper", "--cycles", str(most + 1))
     line = one_line(r)
-    assert r.returncode == 2 and "--cycles 1000000000" in line and "at most 100" in line, line
-    assert "sequence.max_keyframes" in line and time.monotonic() - t0 < 20
-    # ... and the same number in a gait file
-    gait = (ROOT / "config" / "gaits" / "paper.yaml").read_text()
-    assert "  cycles: 6\n" in gait
+    assert r.returncode == 2 and f"argument --cycles: {most + 1} cycles of gait 'paper'" in line, line
+    assert f"more than the {geometry.max_keyframes} the firmware can store" in line and time.monotonic() - t0 < 20
+    r = cli("upload", "--port", "/dev/nonexistent", "--gait", "paper", "--cycles", str(most))
+    assert r.returncode == 1 and "cannot open" in one_line(r)   # it fits: then the port is missing
+    text = (ROOT / "config" / "gaits" / "paper.yaml").read_text()
+    assert "  cycles: 6\n" in text
     path = tmp_path / "huge.yaml"
-    path.write_text(gait.replace("  cycles: 6\n", "  cycles: 1000000000\n"))
+    path.write_text(text.replace("  cycles: 6\n", "  cycles: 1000000000\n"))
     r = cli("play", "--port", "/dev/nonexistent", "--gait", str(path))
     line = one_line(r)
-    assert r.returncode == 2 and "huge.yaml: sequence.cycles 1000000000" in line and "at most" in line, line
-    # the largest number that fits is accepted (then the port is missing: exit 1)
-    most = int(line.rsplit("at most ", 1)[1].split()[0])
-    r = cli("upload", "--port", "/dev/nonexistent", "--gait", "paper", "--cycles", str(most))
-    assert r.returncode == 1 and "cannot open" in one_line(r)
-    r = cli("upload", "--port", "/dev/nonexistent", "--gait", "paper", "--cycles", str(most + 1))
-    assert r.returncode == 2
+    assert r.returncode == 2 and "huge.yaml: sequence.cycles = 1000000000" in line, line

@@ -27,18 +27,18 @@ def test_settings_take_ints_refuse_nan_and_name_the_parameter():
     assert settings({n: d for n, (d, _) in PARAMETERS.items()}) == Settings()
     s = settings({"timeout": 1, "reconnect_min": 1, "reconnect_max": 2, "diagnostics_period": 2})
     assert s.timeout == 1.0 and isinstance(s.timeout, float) and s.reconnect_max == 2.0
-    for bad, text in [({"timeout": math.nan}, "timeout must be a finite number, got nan"),
-                      ({"reconnect_min": math.nan}, "reconnect_min must be a finite number"),
-                      ({"timeout": math.inf}, "timeout must be a finite number"),
-                      ({"timeout": 0}, "timeout must be in (0, 60]"),
-                      ({"retries": -1}, "retries must be in [0, 100]"),
-                      ({"retries": 1.5}, "retries must be an integer"),
-                      ({"baud": True}, "baud must be an integer"),
-                      ({"repeat": 70000}, "repeat must be in [0, 65535]"),
-                      ({"reconnect_min": 2.0, "reconnect_max": 1.0}, "reconnect_max must be in [2, 3600]"),
-                      ({"port": ""}, "port must be a non-empty string"),
-                      ({"autoplay": 1}, "autoplay must be true or false"),
-                      ({"on_reset": "reboot"}, "on_reset must be one of report, upload, resume")]:
+    for bad, text in [({"timeout": math.nan}, "parameter 'timeout' must be a finite number in (0, 60] s, got nan"),
+                      ({"reconnect_min": math.nan}, "parameter 'reconnect_min' must be a finite number"),
+                      ({"timeout": math.inf}, "parameter 'timeout' must be a finite number"),
+                      ({"timeout": 0}, "parameter 'timeout' must be in (0, 60] s, got 0"),
+                      ({"retries": -1}, "parameter 'retries' must be an integer in [0, 100]"),
+                      ({"retries": 1.5}, "parameter 'retries' must be an integer"),
+                      ({"baud": True}, "parameter 'baud' must be an integer"),
+                      ({"repeat": 70000}, "parameter 'repeat' must be an integer in [0, 65535]"),
+                      ({"reconnect_min": 2.0, "reconnect_max": 1.0}, "parameter 'reconnect_max' must be in [2, 3600] s"),
+                      ({"port": ""}, "parameter 'port' must be a non-empty string"),
+                      ({"autoplay": 1}, "parameter 'autoplay' must be true or false"),
+                      ({"on_reset": "reboot"}, "parameter 'on_reset' must be one of 'report', 'upload', 'resume'")]:
         with pytest.raises(ParameterError) as e:
             settings(bad)
         assert text in str(e.value), (bad, str(e.value))

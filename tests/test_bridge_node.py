@@ -116,16 +116,17 @@ def _set(node, ex, **params):
 def test_node_parameters(tmp_path, start_node, ros_node):
     """Item 9: integers where seconds are meant; NaN, inf, out of range and unknown names refused with one
     line (exit 2 at start), at runtime rejected with the reason while the node keeps its old values."""
-    for bad, text in [({"timeout": ".nan"}, "timeout must be a finite number, got nan"),
-                      ({"reconnect_min": ".nan"}, "reconnect_min must be a finite number, got nan"),
-                      ({"timeout": ".inf"}, "timeout must be a finite number, got inf"),
-                      ({"retries": -1}, "retries must be in [0, 100], got -1"),
-                      ({"on_reset": "reboot"}, "on_reset must be one of report, upload, resume"),
+    for bad, text in [({"timeout": ".nan"}, "parameter 'timeout' must be a finite number in (0, 60] s, got nan"),
+                      ({"reconnect_min": ".nan"}, "parameter 'reconnect_min' must be a finite number"),
+                      ({"timeout": ".inf"}, "parameter 'timeout' must be a finite number in (0, 60] s, got inf"),
+                      ({"retries": -1}, "parameter 'retries' must be an integer in [0, 100], got -1"),
+                      ({"on_reset": "reboot"}, "parameter 'on_reset' must be one of 'report', 'upload'"),
                       ({"timout": 1.0}, "unknown parameter(s) ['timout']")]:
         proc = start_node("watschel_servo_bridge.servo_bridge_node", {"port": "/dev/nonexistent", **bad})
         assert proc.proc.wait(30) == 2, proc.output()
         out = proc.output().strip()
-        assert text in out and "Traceback" not in out and len(out.splitlines()) == 1, out
+        assert out.startswith("servo_bridge_node: error: ") and text in out, out
+        assert "Traceback" not in out and len(out.splitlines()) == 1, out
     node, _, ex = ros_node
     link = tmp_path / "ttyWATSCHEL"
     chip = EmulatedChip(tmp_path, link=link)
@@ -134,14 +135,17 @@ def test_node_parameters(tmp_path, start_node, ros_node):
                           {"port": str(link), "timeout": 1, "reconnect_min": 1, "diagnostics_period": 1})
         assert proc.wait_for_output(", capacity ", 20), proc.output()
         results = _set(node, ex, timeout=float("nan"))
-        assert not results[0].successful and "timeout must be a finite number" in results[0].reason
+        assert not results[0].successful and "'timeout' must be a finite number" in results[0].reason
         results = _set(node, ex, reconnect_max=0.5)        # below reconnect_min (1)
-        assert not results[0].successful and "reconnect_max must be in [1, 3600]" in results[0].reason
+        assert not results[0].successful and "'reconnect_max' must be in [1, 3600] s" in results[0].reason
         results = _set(node, ex, timeout=2, diagnostics_period=0.5)   # an integer for seconds: fine
         assert results[0].successful and results[1].successful, results
-        assert proc.wait_for_output("parameters now: timeout=2", 10), proc.output()
+        assert proc.wait_for_output("settings now: Settings(", 10), proc.output()
+        line = [ln for ln in proc.output().splitlines() if "settings now" in ln][-1]
+        assert "timeout=2.0" in line and "diagnostics_period=0.5" in line, line
         assert proc.proc.poll() is None and "Traceback" not in proc.output()
-        assert "parameter change rejected, keeping the old values: timeout must be a finite" in proc.output()
+        assert "rejected parameter change {'timeout': nan}: parameter 'timeout' must be a finite" in proc.output()
+        assert "keeping timeout = 1" in proc.output()
     finally:
         chip.stop()
 

@@ -27,7 +27,7 @@ from . import protocol as P
 # Accepted ranges of the link settings (watschel_core.numbers.number() keywords), for the Bridge, the
 # CLI options and the node parameters alike.
 BAUD = {"low": 1, "high": 921600}
-TIMEOUT = {"low": 0, "low_open": True, "high": 60}     # s per request
+TIMEOUT = {"low": 0, "low_open": True, "high": 60, "unit": "s"}     # per request
 RETRIES = {"low": 0, "high": 100}
 DEFAULT_TIMEOUT = 0.5     # s per request
 DEFAULT_RETRIES = 3

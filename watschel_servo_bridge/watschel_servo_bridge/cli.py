@@ -14,8 +14,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from watschel_core.config import load_geometry
-from watschel_core.numbers import number
+from watschel_core.cli import Parser, option
+from watschel_core.config import ConfigError, load_geometry
+from watschel_core.sequence import SequenceError, check_count
 from watschel_keyframes.gait import load_gait
 
 from . import protocol as P
@@ -31,55 +32,36 @@ from .bridge import (
 )
 
 
-class UsageError(ValueError):
-    """A bad argument: one line, exit status 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):   # one line, not the usage text
-        raise UsageError(message)
-
-
-def parse_args(argv) -> argparse.Namespace:
-    ap = _Parser(prog="watschel-bridge", description=__doc__.splitlines()[0])
+def parser(max_keyframes: int) -> argparse.ArgumentParser:
+    """The options with their ranges: a bad value is one line, exit status 2 (watschel_core.cli).
+    No gait plays more cycles than the firmware holds keyframes; the gait's own count is checked later."""
+    ap = Parser(prog="watschel-bridge", description=__doc__.splitlines()[0])
     ap.add_argument("command", choices=["info", "upload", "play", "stop", "status", "save"])
     ap.add_argument("--port", required=True, help="serial port (or the pty of firmware/build/avr_sim)")
-    ap.add_argument("--baud", type=int, default=P.BAUD)
-    ap.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT, help="s per request")
-    ap.add_argument("--retries", type=int, default=DEFAULT_RETRIES)
+    ap.add_argument("--baud", type=option(integer=True, **BAUD), default=P.BAUD)
+    ap.add_argument("--timeout", type=option(**TIMEOUT), default=DEFAULT_TIMEOUT, help="s per request")
+    ap.add_argument("--retries", type=option(integer=True, **RETRIES), default=DEFAULT_RETRIES)
     ap.add_argument("--gait", help="gait name in config/gaits or a YAML file")
     ap.add_argument("--profile", default="real", help="timing profile of the gait (default: real)")
-    ap.add_argument("--cycles", type=int, default=None, help="gait cycles (default: the gait's own)")
-    ap.add_argument("--seq-id", type=int, default=None, help="sequence id (play: the stored one)")
-    ap.add_argument("--repeat", type=int, default=1, help="playbacks, 0 = forever (save: at boot)")
+    ap.add_argument("--cycles", type=option(integer=True, low=0, high=max_keyframes), default=None,
+                    help="gait cycles (default: the gait's own); at most what sequence.max_keyframes holds")
+    ap.add_argument("--seq-id", type=option(integer=True, low=0, high=0xFFFF), default=None,
+                    help="sequence id (play: the stored one)")
+    ap.add_argument("--repeat", type=option(integer=True, low=0, high=0xFFFF), default=1,
+                    help="playbacks, 0 = forever (save: at boot)")
     ap.add_argument("--no-autoplay", action="store_true", help="save: do not play at boot")
-    args = ap.parse_args(argv)
-    if args.command == "upload" and not args.gait:
-        raise UsageError("upload needs --gait")
-    if args.command == "play" and not args.gait and args.seq_id is None:
-        raise UsageError("play needs --gait (upload and play) or --seq-id (the stored sequence)")
-    number(args.baud, "--baud", integer=True, error=UsageError, **BAUD)
-    number(args.timeout, "--timeout", error=UsageError, **TIMEOUT)
-    number(args.retries, "--retries", integer=True, error=UsageError, **RETRIES)
-    number(args.repeat, "--repeat", integer=True, low=0, high=0xFFFF, error=UsageError)
-    if args.seq_id is not None:
-        number(args.seq_id, "--seq-id", integer=True, low=0, high=0xFFFF, error=UsageError)
-    if args.cycles is not None:
-        number(args.cycles, "--cycles", integer=True, low=0, error=UsageError)
-    return args
+    return ap
 
 
-def load_sequence(args):
-    """The gait's joint sequence, its size checked against the firmware's capacity before it is built."""
+def load_sequence(args, max_keyframes: int):
+    """The gait's joint sequence, its size checked against the firmware's capacity before it is built
+    (SequenceError naming --cycles or the gait file's sequence.cycles)."""
     gait = load_gait(args.gait)
     cycles = gait.cycles if args.cycles is None else args.cycles
-    n = len(gait.start) + len(gait.cycle) * cycles + len(gait.end)
-    cap = load_geometry().max_keyframes
-    if n > cap:
-        most = max(0, (cap - len(gait.start) - len(gait.end)) // max(1, len(gait.cycle)))
-        what = f"--cycles {cycles}" if args.cycles is not None else f"{gait.source}: sequence.cycles {cycles}"
-        raise UsageError(f"{what} gives {n} keyframes; the firmware stores at most {cap} (sequence.max_keyframes "
-                         f"in config/watschel.yaml): at most {most} cycles of gait '{gait.name}'")
+    what = (f"argument --cycles: {cycles} cycles" if args.cycles is not None
+            else f"{gait.source}: sequence.cycles = {cycles}")
+    check_count(len(gait.start) + len(gait.cycle) * cycles + len(gait.end), max_keyframes,
+                f"{what} of gait '{gait.name}'")
     return gait.joint_sequence(args.profile, cycles=cycles)
 
 
@@ -122,12 +104,21 @@ def run(args, seq) -> None:
 
 def main(argv=None) -> int:
     try:
-        args = parse_args(argv)
-        seq = load_sequence(args) if args.gait and args.command in ("upload", "play") else None
-    except UsageError as e:
-        print(f"watschel-bridge: {e}", file=sys.stderr)
+        cap = load_geometry().max_keyframes
+    except ConfigError as e:
+        print(f"watschel-bridge: error: {e}", file=sys.stderr)
         return 2
-    except ValueError as e:   # GaitError, SequenceError: file, key and reason
+    ap = parser(cap)
+    args = ap.parse_args(argv)
+    if args.command == "upload" and not args.gait:
+        ap.error("upload needs --gait")
+    if args.command == "play" and not args.gait and args.seq_id is None:
+        ap.error("play needs --gait (upload and play) or --seq-id (the stored sequence)")
+    try:
+        seq = load_sequence(args, cap) if args.gait and args.command in ("upload", "play") else None
+    except SequenceError as e:   # too many keyframes: a bad number, before anything was built
+        ap.error(str(e))
+    except ValueError as e:      # GaitError: file, key and reason
         print(f"watschel-bridge: {e}", file=sys.stderr)
         return 1
     try:

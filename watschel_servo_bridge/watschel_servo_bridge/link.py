@@ -17,7 +17,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, fields
 
-from watschel_core.numbers import number
+from watschel_core.numbers import number, one_of
 
 from . import protocol as P
 from .bridge import (
@@ -70,25 +70,26 @@ PARAMETERS = {f.name: (f.default, DESCRIPTIONS[f.name]) for f in fields(Settings
 
 
 def settings(values: dict) -> Settings:
-    """Settings from parameter values (ints where a float is meant are fine; NaN, inf, bools are not)."""
+    """Settings from parameter values (ints where a float is meant are fine; NaN, inf, bools are not);
+    ParameterError naming the parameter, its range and the value."""
     v = {f.name: values.get(f.name, f.default) for f in fields(Settings)}
     err = ParameterError
+
+    def num(name, **kw):
+        return number(v[name], f"parameter '{name}'", error=err, **kw)
+
     if not isinstance(v["port"], str) or not v["port"]:
-        raise err(f"port must be a non-empty string, got {v['port']!r}")
+        raise err(f"parameter 'port' must be a non-empty string, got {v['port']!r}")
     if not isinstance(v["autoplay"], bool):
-        raise err(f"autoplay must be true or false, got {v['autoplay']!r}")
-    if v["on_reset"] not in ON_RESET:
-        raise err(f"on_reset must be one of {', '.join(ON_RESET)}, got {v['on_reset']!r}")
-    out = dict(port=v["port"], autoplay=v["autoplay"], on_reset=v["on_reset"],
-               baud=number(v["baud"], "baud", integer=True, error=err, **BAUD),
-               timeout=number(v["timeout"], "timeout", error=err, **TIMEOUT),
-               retries=number(v["retries"], "retries", integer=True, error=err, **RETRIES),
-               repeat=number(v["repeat"], "repeat", integer=True, low=0, high=0xFFFF, error=err),
-               diagnostics_period=number(v["diagnostics_period"], "diagnostics_period", low=0, low_open=True,
-                                         high=3600, error=err),
-               reconnect_min=number(v["reconnect_min"], "reconnect_min", low=0, low_open=True, high=60, error=err))
-    out["reconnect_max"] = number(v["reconnect_max"], "reconnect_max", low=out["reconnect_min"], high=3600,
-                                  error=err)
+        raise err(f"parameter 'autoplay' must be true or false, got {v['autoplay']!r}")
+    out = dict(port=v["port"], autoplay=v["autoplay"], on_reset=one_of(v["on_reset"], "parameter 'on_reset'",
+                                                                       ON_RESET, error=err),
+               baud=num("baud", integer=True, **BAUD), timeout=num("timeout", **TIMEOUT),
+               retries=num("retries", integer=True, **RETRIES),
+               repeat=num("repeat", integer=True, low=0, high=0xFFFF),
+               diagnostics_period=num("diagnostics_period", low=0, low_open=True, high=3600, unit="s"),
+               reconnect_min=num("reconnect_min", low=0, low_open=True, high=60, unit="s"))
+    out["reconnect_max"] = num("reconnect_max", low=out["reconnect_min"], high=3600, unit="s")
     return Settings(**out)
 
 

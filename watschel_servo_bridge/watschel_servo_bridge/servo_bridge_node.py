@@ -10,20 +10,20 @@ diagnostic_msgs/DiagnosticArray on /diagnostics every diagnostics_period s and a
 Parameters (link.PARAMETERS; watschel_bringup/config/servo_bridge.yaml): port, baud, timeout,
 retries, repeat (0 = forever), autoplay, diagnostics_period, reconnect_min, reconnect_max, on_reset.
 Integers are taken where a number of seconds is meant; NaN, inf and values out of range are
-refused with one line naming the parameter (at start: exit 2; at runtime: the old value stays).
+refused with one line naming the parameter (at start: exit 2; at runtime the change is refused with
+the reason and the old values stay: watschel_core.ros.guard_parameters).
 """
 from __future__ import annotations
 
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
 
 from watschel_core.config import load_geometry, load_servos
 from watschel_core.names import TOPIC
-from watschel_core.ros import run_node, sequence_qos
+from watschel_core.ros import declare_checked, guard_parameters, parameter_values, run_node, sequence_qos
 from watschel_core.sequence import KeyframeSequence, SequenceError
 
 from .link import PARAMETERS, Link, ParameterError, settings
@@ -38,17 +38,15 @@ class ServoBridgeNode(Node):
         unknown = sorted(set(self._parameter_overrides) - set(PARAMETERS) - {"use_sim_time"})
         if unknown:
             raise ParameterError(f"unknown parameter(s) {unknown}; known: {sorted(PARAMETERS)}")
-        for name, (default, text) in PARAMETERS.items():   # any type: settings() checks each value
-            self.declare_parameter(name, default, ParameterDescriptor(description=text, dynamic_typing=True))
-        self.settings = settings({n: self.get_parameter(n).value for n in PARAMETERS})
+        declare_checked(self, {n: d for n, (d, _) in PARAMETERS.items()}, {n: t for n, (_, t) in PARAMETERS.items()})
+        self.settings = settings(parameter_values(self, PARAMETERS))   # ParameterError: one line, exit 2
         self.geometry = load_geometry()
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.link = Link(self.settings, load_servos(), notify=self.publish_diagnostics, log=self.log)
         self.sub = self.create_subscription(JointTrajectory, TOPIC, self.on_sequence, sequence_qos())
         self.create_timer(0.05, self.link.tick)
         self.poll_timer = self.create_timer(self.settings.diagnostics_period, self.link.poll)
-        self.add_on_set_parameters_callback(self._on_set)
-        self.add_post_set_parameters_callback(self._after_set)
+        guard_parameters(self, PARAMETERS, settings, self._apply)   # all checked together, old kept if refused
 
     def log(self, level: str, text: str) -> None:
         logger = self.get_logger()   # one call site per severity (rclpy's logger insists)
@@ -68,24 +66,13 @@ class ServoBridgeNode(Node):
         if self.link.submit(seq):
             self.link.tick()
 
-    # --- runtime parameter changes: all checked together, applied only when valid ---
-    def _on_set(self, parameters) -> SetParametersResult:
-        values = {n: getattr(self.settings, n) for n in PARAMETERS}
-        values.update({p.name: p.value for p in parameters})
-        try:
-            self._next = settings(values)
-        except ParameterError as e:
-            self.get_logger().warning(f"parameter change rejected, keeping the old values: {e}")
-            return SetParametersResult(successful=False, reason=str(e))
-        return SetParametersResult(successful=True)
-
-    def _after_set(self, parameters) -> None:
-        old, self.settings = self.settings, self._next
-        self.link.reconfigure(self.settings)
-        if self.settings.diagnostics_period != old.diagnostics_period:
+    def _apply(self, new) -> None:
+        old, self.settings = self.settings, new
+        self.link.reconfigure(new)
+        if new.diagnostics_period != old.diagnostics_period:
             self.destroy_timer(self.poll_timer)
-            self.poll_timer = self.create_timer(self.settings.diagnostics_period, self.link.poll)
-        self.get_logger().info("parameters now: " + ", ".join(f"{p.name}={p.value!r}" for p in parameters))
+            self.poll_timer = self.create_timer(new.diagnostics_period, self.link.poll)
+        self.get_logger().info(f"settings now: {new}")
 
     def publish_diagnostics(self) -> None:
         link = self.link
@@ -103,11 +90,7 @@ class ServoBridgeNode(Node):
 
 
 def main(args=None):
-    try:
-        return run_node(ServoBridgeNode, args)
-    except ParameterError as e:
-        print(f"servo_bridge_node: {e}", file=sys.stderr)
-        return 2
+    return run_node(ServoBridgeNode, args, name="servo_bridge_node")
 
 
 if __name__ == "__main__":
