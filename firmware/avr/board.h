@@ -3,17 +3,19 @@
 #define WS_BOARD_H
 #include <stdint.h>
 #include "ws_config.h"
+#include "ws_protocol.h"
 
 #define WS_SERVO_PORT PORTB
 #define WS_SERVO_DDR DDRB
 #define WS_SERVO_BITS {_BV(PB0), _BV(PB1), _BV(PB2), _BV(PB3)}
 #define WS_SERVO_PATTERN {_BV(PB0), _BV(PB1), _BV(PB2), _BV(PB3), 0}   /* port bits high during edge k */
 #define WS_SERVO_MASK (_BV(PB0) | _BV(PB1) | _BV(PB2) | _BV(PB3))
-#define WS_BAUD 115200UL
 
 void uart_init(void);
 uint8_t uart_getc(uint8_t *byte);          /* 1 if a byte was waiting */
-void uart_write(const uint8_t *data, uint8_t len);
+uint8_t uart_rx_ready(void);               /* a byte is waiting */
+uint8_t uart_tx_free(void);                /* bytes the transmit ring takes now */
+void uart_tx_put(uint8_t byte);            /* never waits: only after uart_tx_free() */
 uint16_t uart_overruns(void);
 
 void clock_init(void);
