@@ -1,6 +1,8 @@
-"""Keyframe studio, the state without a browser: pose both ways, keyframe editing with undo, YAML save."""
+"""Keyframe studio without a browser: pose both ways, keyframe editing with undo, YAML save (editing.py),
+the drawn robot body (body.py)."""
 import math
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -8,17 +10,8 @@ import pytest
 
 from watschel_ik.kinematics import forward, inverse
 from watschel_keyframes.gait import load_gait
-from watschel_studio.model import (
-    SECTIONS,
-    GaitDocument,
-    PoseState,
-    RobotBody,
-    StudioError,
-    matrix_to_quat,
-    pose_ranges,
-    quat_to_matrix,
-    rot_x,
-)
+from watschel_studio.body import RobotBody, matrix_to_quat, quat_to_matrix, rot_x
+from watschel_studio.editing import SECTIONS, GaitDocument, PoseState, StudioError, pose_ranges
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config" / "gaits" / "paper.yaml"
@@ -79,7 +72,6 @@ def test_unreachable_request_keeps_last_valid_pose(geometry, servos):
 
 
 def test_pose_outside_the_servo_calibration_is_refused(geometry, servos):
-    from dataclasses import replace
     narrow = replace(servos, pulse_max=servos.pulse_max - np.array([0, 50, 0, 0]))  # δ12 cannot reach 45°
     ps = PoseState(geometry, narrow, [0.083, 0.0, 0.005, 0.005])
     joints = ps.joints.copy()

@@ -11,14 +11,10 @@ from conftest import spin_for
 from watschel_core.names import TOPIC
 from watschel_core.ros import sequence_qos
 from watschel_core.sequence import KeyframeSequence
-from watschel_studio.app import TOPIC_DEFAULT, Studio
-from watschel_studio.model import GaitDocument, StudioError
+from watschel_studio.app import Studio
+from watschel_studio.editing import GaitDocument, StudioError
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def test_topic_default_matches_the_contract():
-    assert TOPIC_DEFAULT == TOPIC
 
 
 def test_publish_from_a_worker_thread_reaches_a_subscriber(ros_node, tmp_path, geometry, servos):

@@ -1,7 +1,9 @@
 """The keyframe studio: the paper's GUI for IK variables and joint angles, as a local web page.
 
-model.py holds the state (no GUI, testable), app.py the viser page, cli.py `watschel-studio`.
+editing.py holds the editing state (PoseState, GaitDocument; no GUI, testable), body.py the robot's
+drawing geometry (RobotBody), app.py the viser page, cli.py `watschel-studio`.
 """
-from .model import GaitDocument, PoseState, RobotBody, StudioError
+from .body import RobotBody
+from .editing import GaitDocument, PoseState, StudioError
 
 __all__ = ["GaitDocument", "PoseState", "RobotBody", "StudioError"]

@@ -1,7 +1,7 @@
 """The keyframe studio's web page: a viser server with the robot in 3D and the editing controls.
 
-All state lives in model.py (PoseState, GaitDocument, RobotBody); this module turns widget events
-into model calls and model state into widgets and scene nodes. Every refused request (an
+All state lives in editing.py (PoseState, GaitDocument) and body.py (RobotBody); this module turns
+widget events into calls on them and their state into widgets and scene nodes. Every refused request (an
 unreachable pose, a file that does not load, a save that would produce an invalid gait) shows its
 reason in the status line and as a notification, and changes nothing.
 """
@@ -18,13 +18,15 @@ import viser
 from viser.extras import ViserUrdf
 
 from watschel_core.config import load_geometry, load_servos
-from watschel_core.names import JOINT_NAMES, POSE_NAMES
+from watschel_core.names import JOINT_NAMES, POSE_NAMES, TOPIC
 from watschel_ik.kinematics import forward
+from watschel_sim.description import load_feet
+from watschel_sim.twin import Twin
 
-from .model import JOINT_SYMBOLS, GaitDocument, PoseState, RobotBody, StudioError, pose_ranges, quat_to_matrix
+from .body import RobotBody, quat_to_matrix
+from .editing import JOINT_SYMBOLS, GaitDocument, PoseState, StudioError, pose_ranges
 
 FPS = 30.0  # Hz, preview frame rate
-TOPIC_DEFAULT = "keyframe_sequence"  # == watschel_keyframes.ros.TOPIC (not imported: rclpy stays optional)
 IK_UNITS = {"hip_z": "m", "alpha": "rad", "stepp_diff_1": "m", "stepp_diff_2": "m"}
 IK_STEPS = {"hip_z": 1e-4, "alpha": 1e-3, "stepp_diff_1": 1e-4, "stepp_diff_2": 1e-4}  # m, rad per slider tick
 JOINT_STEP = 1e-3  # rad per slider tick (about one servo pulse)
@@ -50,10 +52,9 @@ class Studio:
         self._stop_play = threading.Event()
         self._player: threading.Thread | None = None
         self._publishing = False
-        self._twin_error: str | None = None
         self.last_message = ""
-        self.feet = self._foot_designs()
-        if foot and self.feet and foot not in self.feet:
+        self.feet = foot_designs()  # ConfigError if config/feet.yaml is broken
+        if foot and foot not in self.feet:
             raise StudioError(f"--foot: unknown foot design '{foot}'; config/feet.yaml has {sorted(self.feet)}")
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False,
@@ -116,70 +117,76 @@ class Studio:
         self.title = gui.add_markdown("")
         self.status = gui.add_markdown("")
         tabs = gui.add_tab_group()
+        with tabs.add_tab("Pose", viser.Icon.ADJUSTMENTS):
+            self._build_pose_tab(gui)
+        with tabs.add_tab("Keyframes", viser.Icon.LIST):
+            self._build_keyframes_tab(gui)
+        with tabs.add_tab("Play", viser.Icon.PLAYER_PLAY):
+            self._build_play_tab(gui)
 
-        edit = tabs.add_tab("Pose", viser.Icon.ADJUSTMENTS)
-        with edit:
-            ranges = pose_ranges(self.geometry)
-            self.ik_sliders = []
-            with gui.add_folder("IK variables (paper Fig. 4)"):
-                for i, name in enumerate(POSE_NAMES):
-                    step = IK_STEPS[name]
-                    lo = math.floor(ranges[i, 0] / step) * step
-                    hi = math.ceil(ranges[i, 1] / step) * step
-                    sl = gui.add_slider(f"{name} [{IK_UNITS[name]}]", min=round(lo, 6), max=round(hi, 6), step=step,
-                                        initial_value=round((lo + hi) / 2, 6),
-                                        hint=_IK_HINTS[name])
-                    sl.on_update(self._on_ik(i))
-                    self.ik_sliders.append(sl)
-            self.joint_sliders = []
-            with gui.add_folder("Joint angles (δ_ij, paper Fig. 3)"):
-                for j, name in enumerate(JOINT_NAMES):
-                    lo, hi = float(self.geometry.lower[j]), float(self.geometry.upper[j])
-                    sl = gui.add_slider(f"{JOINT_SYMBOLS[j]} [rad]", min=lo, max=hi, step=JOINT_STEP,
-                                        initial_value=(lo + hi) / 2, hint=name)
-                    sl.on_update(self._on_joint(j))
-                    self.joint_sliders.append(sl)
-            self.readout = gui.add_markdown("")
+    def _build_pose_tab(self, gui) -> None:
+        """IK variable and joint angle sliders, and the readout of joints, pulses and gCoM."""
+        ranges = pose_ranges(self.geometry)
+        self.ik_sliders = []
+        with gui.add_folder("IK variables (paper Fig. 4)"):
+            for i, name in enumerate(POSE_NAMES):
+                step = IK_STEPS[name]
+                lo = math.floor(ranges[i, 0] / step) * step
+                hi = math.ceil(ranges[i, 1] / step) * step
+                sl = gui.add_slider(f"{name} [{IK_UNITS[name]}]", min=round(lo, 6), max=round(hi, 6), step=step,
+                                    initial_value=round((lo + hi) / 2, 6),
+                                    hint=_IK_HINTS[name])
+                sl.on_update(self._on_ik(i))
+                self.ik_sliders.append(sl)
+        self.joint_sliders = []
+        with gui.add_folder("Joint angles (δ_ij, paper Fig. 3)"):
+            for j, name in enumerate(JOINT_NAMES):
+                lo, hi = float(self.geometry.lower[j]), float(self.geometry.upper[j])
+                sl = gui.add_slider(f"{JOINT_SYMBOLS[j]} [rad]", min=lo, max=hi, step=JOINT_STEP,
+                                    initial_value=(lo + hi) / 2, hint=name)
+                sl.on_update(self._on_joint(j))
+                self.joint_sliders.append(sl)
+        self.readout = gui.add_markdown("")
 
-        kf = tabs.add_tab("Keyframes", viser.Icon.LIST)
-        with kf:
-            self.kf_dropdown = gui.add_dropdown("keyframe", self.doc.labels() or ["-"])
-            self.kf_dropdown.on_update(self._on_select)
-            self.kf_name = gui.add_text("new name", "", hint="name for Add / Duplicate (empty: automatic)")
-            self.kf_edit = gui.add_button_group("edit", ("Add", "Duplicate", "Delete"))
-            self.kf_edit.on_click(self._on_edit)
-            self.kf_order = gui.add_button_group("order", ("Earlier", "Later", "Store pose"))
-            self.kf_order.on_click(self._on_edit)
-            self.kf_history = gui.add_button_group("history", ("Undo", "Redo"))
-            self.kf_history.on_click(self._on_edit)
-            self.profile = gui.add_dropdown("timing profile", self.doc.profiles)
-            self.profile.on_update(lambda e: e.client is not None and self._guarded(self._refresh_keyframes))
-            self.duration = gui.add_number("segment into it [s]", 0.3, min=0.001, max=60.0, step=0.001,
-                                           hint="time to move from the previous keyframe into this one")
-            self.duration.on_update(self._on_duration)
-            self.cycles = gui.add_number("cycles", self.doc.draft.cycles, min=0, max=1000, step=1)
-            self.cycles.on_update(self._on_cycles)
-            self.timeline_md = gui.add_markdown("")
-            with gui.add_folder("Gait file"):
-                self.file_path = gui.add_text("path", str(self.doc.path))
-                self.file_buttons = gui.add_button_group("file", ("Open", "Save"))
-                self.file_buttons.on_click(self._on_file)
+    def _build_keyframes_tab(self, gui) -> None:
+        """The timeline: selection, edits, undo/redo, durations per profile, cycles, open/save."""
+        self.kf_dropdown = gui.add_dropdown("keyframe", self.doc.labels() or ["-"])
+        self.kf_dropdown.on_update(self._on_select)
+        self.kf_name = gui.add_text("new name", "", hint="name for Add / Duplicate (empty: automatic)")
+        self.kf_edit = gui.add_button_group("edit", ("Add", "Duplicate", "Delete"))
+        self.kf_edit.on_click(self._on_edit)
+        self.kf_order = gui.add_button_group("order", ("Earlier", "Later", "Store pose"))
+        self.kf_order.on_click(self._on_edit)
+        self.kf_history = gui.add_button_group("history", ("Undo", "Redo"))
+        self.kf_history.on_click(self._on_edit)
+        self.profile = gui.add_dropdown("timing profile", self.doc.profiles)
+        self.profile.on_update(lambda e: e.client is not None and self._guarded(self._refresh_keyframes))
+        self.duration = gui.add_number("segment into it [s]", 0.3, min=0.001, max=60.0, step=0.001,
+                                       hint="time to move from the previous keyframe into this one")
+        self.duration.on_update(self._on_duration)
+        self.cycles = gui.add_number("cycles", self.doc.draft.cycles, min=0, max=1000, step=1)
+        self.cycles.on_update(self._on_cycles)
+        self.timeline_md = gui.add_markdown("")
+        with gui.add_folder("Gait file"):
+            self.file_path = gui.add_text("path", str(self.doc.path))
+            self.file_buttons = gui.add_button_group("file", ("Open", "Save"))
+            self.file_buttons.on_click(self._on_file)
 
-        play = tabs.add_tab("Play", viser.Icon.PLAYER_PLAY)
-        with play:
-            gui.add_markdown("Plays the edited gait with the **timing profile** of the Keyframes tab.")
-            self.play_cycles = gui.add_number("cycles to play", min(self.doc.draft.cycles, 2), min=0, max=1000,
-                                              step=1)
-            self.foot_dropdown = gui.add_dropdown("foot design (twin)", self.feet or ["(twin unavailable)"],
-                                                  initial_value=self.foot if self.foot in self.feet else None)
-            self.play_buttons = gui.add_button_group("preview", ("Kinematic", "Physics", "Stop"))
-            self.play_buttons.on_click(self._on_play)
-            self.play_result = gui.add_markdown("")
-            gui.add_markdown("---\n**Publish** the sequence on a ROS 2 topic (to the twin node or the servo bridge).")
-            self.topic = gui.add_text("topic", TOPIC_DEFAULT)
-            self.publish_button = gui.add_button("Publish", icon=viser.Icon.SEND)
-            self.publish_button.on_click(self._on_publish)
-            self.publish_result = gui.add_markdown("")
+    def _build_play_tab(self, gui) -> None:
+        """Kinematic and physics previews, and publishing on a ROS 2 topic."""
+        gui.add_markdown("Plays the edited gait with the **timing profile** of the Keyframes tab.")
+        self.play_cycles = gui.add_number("cycles to play", min(self.doc.draft.cycles, 2), min=0, max=1000,
+                                          step=1)
+        self.foot_dropdown = gui.add_dropdown("foot design (twin)", self.feet,
+                                              initial_value=self.foot or None)
+        self.play_buttons = gui.add_button_group("preview", ("Kinematic", "Physics", "Stop"))
+        self.play_buttons.on_click(self._on_play)
+        self.play_result = gui.add_markdown("")
+        gui.add_markdown("---\n**Publish** the sequence on a ROS 2 topic (to the twin node or the servo bridge).")
+        self.topic = gui.add_text("topic", TOPIC)
+        self.publish_button = gui.add_button("Publish", icon=viser.Icon.SEND)
+        self.publish_button.on_click(self._on_publish)
+        self.publish_result = gui.add_markdown("")
 
     # ------------------------------------------------------------------ messages
     def message(self, text: str, error: bool = False) -> None:
@@ -391,16 +398,6 @@ class Studio:
             self.message(f"saved {out} (validated: loads, every profile reachable)")
 
     # ------------------------------------------------------------------ play
-    def _foot_designs(self) -> list[str]:
-        try:
-            from watschel_sim.description import load_feet
-
-            feet = load_feet()
-            return [feet.default] + sorted(n for n in feet.designs if n != feet.default)
-        except Exception as e:  # watschel_sim missing or broken: the kinematic preview still works
-            self._twin_error = f"{type(e).__name__}: {e}"
-            return []
-
     def _on_play(self, event) -> None:
         action = event.target.value
         if action == "Stop":
@@ -463,13 +460,6 @@ class Studio:
         self.message(f"kinematic preview {'done' if t >= seq.duration else 'stopped'} at t = {t:.2f} s")
 
     def _play_physics(self, seq, profile) -> None:
-        if not self.feet:
-            raise StudioError(f"physics preview unavailable: the MuJoCo twin (watschel_sim) does not load: "
-                              f"{self._twin_error}; the kinematic preview still works")
-        try:
-            from watschel_sim.twin import Twin
-        except Exception as e:
-            raise StudioError(f"physics preview unavailable: cannot import watschel_sim.twin: {e}") from None
         foot = self.foot_dropdown.value
         self.message(f"physics preview: simulating {seq.duration:.2f} s in the MuJoCo twin ({foot}) ...")
         wall = time.perf_counter()
@@ -536,11 +526,13 @@ class Studio:
             self._publishing = False
 
     @staticmethod
-    def publish(seq, topic: str = TOPIC_DEFAULT, timeout: float = 3.0) -> int:
+    def publish(seq, topic: str = TOPIC, timeout: float = 3.0) -> int:
         """Send `seq` on `topic` (watschel_keyframes.ros.publish_sequence); matched subscribers."""
         try:
+            # Imported here, not at the top: it loads rclpy and the DDS middleware, which the studio does not
+            # otherwise need. Without a ROS 2 stack everything but "Publish" keeps working.
             from watschel_keyframes.ros import publish_sequence
-        except Exception as e:  # no ROS 2 in this environment: everything else keeps working
+        except ImportError as e:
             raise StudioError(f"publish unavailable: ROS 2 (rclpy) does not load: {e}") from None
         try:
             return publish_sequence(seq, topic=topic, wait_for_subscribers=1, timeout=timeout,
@@ -560,6 +552,12 @@ class Studio:
         if self._player is not None:
             self._player.join(timeout=2.0)
         self.server.stop()
+
+
+def foot_designs() -> list[str]:
+    """The foot designs of config/feet.yaml, its default first (the physics preview's dropdown)."""
+    feet = load_feet()
+    return [feet.default] + sorted(n for n in feet.designs if n != feet.default)
 
 
 _IK_HINTS = {

@@ -2,8 +2,7 @@
 
     watschel-studio [--gait FILE] [--port N] [--no-browser]
 
-Runs until Ctrl-C or SIGTERM. Without ROS 2 everything but "Publish" works; without the MuJoCo
-twin (watschel_sim) everything but the physics preview works.
+Runs until Ctrl-C or SIGTERM. Without a ROS 2 middleware (rclpy) everything but "Publish" works.
 """
 from __future__ import annotations
 
@@ -12,6 +11,11 @@ import signal
 import sys
 import threading
 import webbrowser
+
+from watschel_core.config import ConfigError
+
+from .app import Studio
+from .editing import StudioError
 
 
 def _port(text: str) -> int:
@@ -38,11 +42,6 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    from watschel_core.config import ConfigError
-
-    from .app import Studio
-    from .model import StudioError
-
     try:
         studio = Studio(args.gait, host=args.host, port=args.port, urdf=args.urdf, foot=args.foot)
     except (StudioError, ConfigError) as e:
