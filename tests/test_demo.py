@@ -48,10 +48,12 @@ def test_demo_runs_the_main_job_end_to_end(tmp_path):
 
 def test_demo_rejects_bad_arguments(tmp_path):
     for args, message in ((["--cycles", "-1"], "--cycles must be >= 0"), (["--rate", "0"], "--rate must be > 0"),
-                          (["--profile", "fast"], "no profile 'fast'")):
+                          (["--profile", "fast"], "no profile 'fast'"),
+                          (["--gait", str(tmp_path / "no.yaml")], "no.yaml: cannot read")):
         p = subprocess.run([sys.executable, "-m", "watschel_bringup.demo", "--out", str(tmp_path / "x")] + args,
                            capture_output=True, text=True, cwd=ROOT, timeout=60)
         assert p.returncode == 2 and message in p.stderr, (args, p.stderr)
+        assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1, (args, p.stderr)
 
 
 def test_twin_node_reports_a_foreign_sequence_without_lip(start_node, ros_node, tmp_path):

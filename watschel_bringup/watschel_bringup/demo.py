@@ -18,14 +18,88 @@ import sys
 import time
 
 from watschel_core.sequence import KeyframeSequence
-from watschel_keyframes.gait import gait_path, load_gait
+from watschel_keyframes.gait import Gait, GaitError, gait_path, load_gait
 from watschel_keyframes.ros import receive_sequence
 from watschel_keyframes.table import keyframe_table
 from watschel_lip.report import footstep_table
 from watschel_sim.render import available_gl
-from watschel_sim.walk import headline
+from watschel_sim.walk import EPISODE_S, headline
 
 from .ros import receive_report
+
+
+class UsageError(ValueError):
+    """A command-line value the demo refuses (printed as one line, exit code 2)."""
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="watschel-demo", description=__doc__.splitlines()[0])
+    ap.add_argument("--gait", default="paper")
+    ap.add_argument("--profile", default="sim", help="timing profile (default: sim, the twin's tuned timing)")
+    ap.add_argument("--cycles", type=int, default=None,
+                    help=f"gait cycles (default: enough for the paper's {EPISODE_S:g} s episode)")
+    ap.add_argument("--foot", default="", help="foot design of config/feet.yaml ('' = default)")
+    ap.add_argument("--rate", type=float, default=5.0, help="twin sim seconds per wall second (default 5)")
+    ap.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
+    ap.add_argument("--no-video", action="store_true", help="skip the MP4")
+    ap.add_argument("--timeout", type=float, default=120.0, help="s to wait for the twin's report")
+    return ap
+
+
+def checked_gait(a: argparse.Namespace) -> Gait:
+    """The gait to play, after checking the arguments; UsageError or GaitError names what is wrong."""
+    if a.cycles is not None and a.cycles < 0:
+        raise UsageError(f"--cycles must be >= 0, got {a.cycles}")
+    if not (a.rate > 0 and math.isfinite(a.rate)):
+        raise UsageError(f"--rate must be > 0, got {a.rate}")
+    gait = load_gait(gait_path(a.gait))  # fail early, here, on a bad gait file
+    if a.profile not in gait.profiles:
+        raise UsageError(f"{gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})")
+    return gait
+
+
+def episode_cycles(gait: Gait, profile: str) -> int:
+    """Gait cycles that make start + cycles last the paper's episode (EPISODE_S), at least one."""
+    d = gait.profiles[profile]
+    cyc = sum(d[n] for n in gait.cycle)
+    return max(1, math.ceil((EPISODE_S - sum(d[n] for n in gait.start)) / cyc))
+
+
+def offscreen_env(video: bool) -> tuple[dict, bool]:
+    """The twin process's environment (MUJOCO_GL for the MP4) and whether it can render at all."""
+    env = dict(os.environ)
+    if video:
+        try:
+            env["MUJOCO_GL"] = available_gl()  # the twin process renders offscreen with it
+            if env["MUJOCO_GL"] == "osmesa":
+                env["PYOPENGL_PLATFORM"] = "osmesa"
+        except RuntimeError as e:
+            print(f"no offscreen OpenGL, report without MP4: {e}")
+            video = False
+    return env, video
+
+
+def report_dir(path: str) -> str:
+    """The report folder, created, without a previous run's summary.json (never report old numbers)."""
+    out = os.path.abspath(path)
+    os.makedirs(out, exist_ok=True)
+    summary = os.path.join(out, "summary.json")
+    if os.path.exists(summary):
+        os.remove(summary)
+    return out
+
+
+def start_nodes(a: argparse.Namespace, gait: Gait, cycles: int, out: str, video: bool, env: dict):
+    """twin_node and keyframe_publisher, each its own process: (twin, publisher)."""
+    twin = subprocess.Popen([sys.executable, "-m", "watschel_sim.twin_node", "--ros-args",
+                             "-p", f"rate:={float(a.rate)}", *(["-p", f"foot:={a.foot}"] if a.foot else []),
+                             "-p", f"report_dir:={out}",
+                             "-p", f"report_gait:={gait.source}", "-p", f"report_profile:={a.profile}",
+                             "-p", f"video:={'true' if video else 'false'}"], env=env)
+    pub = subprocess.Popen([sys.executable, "-m", "watschel_keyframes.publisher_node", "--ros-args",
+                            "-p", f"gait:={gait.source}", "-p", f"profile:={a.profile}", "-p", f"cycles:={cycles}"],
+                           env=env)
+    return twin, pub
 
 
 def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
@@ -38,89 +112,63 @@ def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
             proc.wait(5)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="watschel-demo", description=__doc__.splitlines()[0])
-    ap.add_argument("--gait", default="paper")
-    ap.add_argument("--profile", default="sim", help="timing profile (default: sim, the twin's tuned timing)")
-    ap.add_argument("--cycles", type=int, default=None,
-                    help="gait cycles (default: enough for the paper's 5 s episode)")
-    ap.add_argument("--foot", default="", help="foot design of config/feet.yaml ('' = default)")
-    ap.add_argument("--rate", type=float, default=5.0, help="twin sim seconds per wall second (default 5)")
-    ap.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
-    ap.add_argument("--no-video", action="store_true", help="skip the MP4")
-    ap.add_argument("--timeout", type=float, default=120.0, help="s to wait for the twin's report")
-    a = ap.parse_args(argv)
-    if a.cycles is not None and a.cycles < 0:
-        print(f"error: --cycles must be >= 0, got {a.cycles}", file=sys.stderr)
-        return 2
-    if not (a.rate > 0 and math.isfinite(a.rate)):
-        print(f"error: --rate must be > 0, got {a.rate}", file=sys.stderr)
-        return 2
-    t_start = time.monotonic()
-    gait = load_gait(gait_path(a.gait))  # fail early, here, on a bad gait file
-    if a.profile not in gait.profiles:
-        print(f"error: {gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})", file=sys.stderr)
-        return 2
-
-    # 1. The reference: 3D-LIP with modified foot placement.
+def stage_reference() -> None:
+    """1. The reference: 3D-LIP with modified foot placement."""
     print("== 1. 3D-LIP walking pattern with modified foot placement (reference)")
     print(footstep_table(None))
 
-    # 2. Keyframes -> IK -> keyframe_sequence over ROS.
-    d = gait.profiles[a.profile]
-    cyc = sum(d[n] for n in gait.cycle)
-    cycles = a.cycles if a.cycles is not None else max(1, math.ceil((5.0 - sum(d[n] for n in gait.start)) / cyc))
-    print(f"\n== 2. gait '{gait.name}' ({gait.source}), profile '{a.profile}', {cycles} cycle(s) -> IK -> "
-          f"keyframe_sequence")
-    video = not a.no_video
-    env = dict(os.environ)
-    if video:
-        try:
-            env["MUJOCO_GL"] = available_gl()  # the twin process renders offscreen with it
-            if env["MUJOCO_GL"] == "osmesa":
-                env["PYOPENGL_PLATFORM"] = "osmesa"
-        except RuntimeError as e:
-            print(f"no offscreen OpenGL, report without MP4: {e}")
-            video = False
-    out = os.path.abspath(a.out)
-    os.makedirs(out, exist_ok=True)
-    for f in ("summary.json",):  # never report a previous run's numbers
-        if os.path.exists(os.path.join(out, f)):
-            os.remove(os.path.join(out, f))
-    twin = subprocess.Popen([sys.executable, "-m", "watschel_sim.twin_node", "--ros-args",
-                             "-p", f"rate:={float(a.rate)}", *(["-p", f"foot:={a.foot}"] if a.foot else []),
-                             "-p", f"report_dir:={out}",
-                             "-p", f"report_gait:={gait.source}", "-p", f"report_profile:={a.profile}",
-                             "-p", f"video:={'true' if video else 'false'}"], env=env)
-    pub = subprocess.Popen([sys.executable, "-m", "watschel_keyframes.publisher_node", "--ros-args",
-                            "-p", f"gait:={gait.source}", "-p", f"profile:={a.profile}", "-p", f"cycles:={cycles}"],
-                           env=env)
-    try:
-        msg = receive_sequence(timeout=30.0, node_name="watschel_demo")
-        if msg is None:
-            print("error: no keyframe_sequence received within 30 s", file=sys.stderr)
-            return 1
-        seq = KeyframeSequence.from_msg(msg).validate()
-        _, _, names = gait.task_sequence(a.profile, cycles)
-        seq = KeyframeSequence(seq.times, seq.positions, names=names)
-        print(f"received keyframe_sequence over DDS from keyframe_publisher after {time.monotonic() - t_start:.2f} s: "
-              f"{len(seq)} keyframes, {seq.duration:.3f} s")
-        print(keyframe_table(seq))
 
-        # 3. The twin walks it and writes the report.
-        print(f"\n== 3. twin_node (headless, {a.rate:g}x real time) walks it; report -> {out}")
-        report = receive_report(a.timeout, procs=(twin,))
-    finally:
-        _stop(pub)
-        _stop(twin)
+def stage_sequence(gait: Gait, profile: str, cycles: int, t_start: float) -> KeyframeSequence | None:
+    """2. Receive keyframe_publisher's sequence over DDS and print it, keyframes named; None if none came."""
+    msg = receive_sequence(timeout=30.0, node_name="watschel_demo")
+    if msg is None:
+        print("error: no keyframe_sequence received within 30 s", file=sys.stderr)
+        return None
+    seq = KeyframeSequence.from_msg(msg).validate()
+    _, _, names = gait.task_sequence(profile, cycles)
+    seq = KeyframeSequence(seq.times, seq.positions, names=names)
+    print(f"received keyframe_sequence over DDS from keyframe_publisher after {time.monotonic() - t_start:.2f} s: "
+          f"{len(seq)} keyframes, {seq.duration:.3f} s")
+    print(keyframe_table(seq))
+    return seq
+
+
+def stage_walk(report: dict | None, twin: subprocess.Popen, timeout: float, t_start: float) -> int:
+    """3. What the twin walked (its walk_report): the headline and the report's files; the exit code."""
     if report is None:
-        print(f"error: no walk_report from twin_node within {a.timeout} s (exit code {twin.returncode})",
+        print(f"error: no walk_report from twin_node within {timeout} s (exit code {twin.returncode})",
               file=sys.stderr)
         return 1
     print(headline(report))
     print(f"report: {report['report_dir']} ({', '.join(sorted(report['files'].values()))})")
     print(f"demo finished in {time.monotonic() - t_start:.1f} s")
     return 0 if not report["fell"] else 1
+
+
+def main(argv=None) -> int:
+    a = parser().parse_args(argv)
+    t_start = time.monotonic()
+    try:
+        gait = checked_gait(a)
+    except (UsageError, GaitError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    stage_reference()
+    cycles = a.cycles if a.cycles is not None else episode_cycles(gait, a.profile)
+    print(f"\n== 2. gait '{gait.name}' ({gait.source}), profile '{a.profile}', {cycles} cycle(s) -> IK -> "
+          f"keyframe_sequence")
+    env, video = offscreen_env(not a.no_video)
+    out = report_dir(a.out)
+    twin, pub = start_nodes(a, gait, cycles, out, video, env)
+    try:
+        if stage_sequence(gait, a.profile, cycles, t_start) is None:
+            return 1
+        print(f"\n== 3. twin_node (headless, {a.rate:g}x real time) walks it; report -> {out}")
+        report = receive_report(a.timeout, procs=(twin,))
+    finally:
+        _stop(pub)
+        _stop(twin)
+    return stage_walk(report, twin, a.timeout, t_start)
 
 
 if __name__ == "__main__":
