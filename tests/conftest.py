@@ -21,6 +21,30 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 100)))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
+PACKAGES = sorted(p.parent.name for p in ROOT.glob("watschel_*/package.xml"))
+
+
+def sh(cmd, cwd, env=None, timeout=300):
+    return subprocess.run(["bash", "-c", cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def colcon_ws(tmp_path_factory):
+    """`colcon build` of every package, once per session (test_packaging, test_launch): the workspace folder."""
+    ws = tmp_path_factory.mktemp("colcon")
+    colcon = Path(sys.executable).parent / "colcon"
+    r = sh(f"{colcon} --log-base {ws}/log build --base-paths {' '.join(str(ROOT / p) for p in PACKAGES)} "
+           f"--build-base {ws}/build --install-base {ws}/install", cwd=ws)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return ws
+
+
+def ros_shell(ws, body):
+    """A bash that sourced the workspace like a ROS user (setup.bash without `set -u`)."""
+    venv = Path(sys.executable).parent.parent
+    return f"source {venv}/bin/activate; export AMENT_PREFIX_PATH={venv}; source {ws}/install/setup.bash; {body}"
+
+
 @pytest.fixture(scope="session")
 def geometry():
     from watschel_core.config import load_geometry

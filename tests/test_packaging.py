@@ -8,31 +8,7 @@ import sysconfig
 import time
 from pathlib import Path
 
-import pytest
-
-from conftest import ROOT
-
-PACKAGES = sorted(p.parent.name for p in ROOT.glob("watschel_*/package.xml"))
-
-
-def sh(cmd, cwd, env=None, timeout=300):
-    return subprocess.run(["bash", "-c", cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
-
-
-@pytest.fixture(scope="module")
-def colcon_ws(tmp_path_factory):
-    ws = tmp_path_factory.mktemp("colcon")
-    colcon = Path(sys.executable).parent / "colcon"
-    r = sh(f"{colcon} --log-base {ws}/log build --base-paths {' '.join(str(ROOT / p) for p in PACKAGES)} "
-           f"--build-base {ws}/build --install-base {ws}/install", cwd=ws)
-    assert r.returncode == 0, r.stdout + r.stderr
-    return ws
-
-
-def ros_shell(ws, body):
-    """A bash that sourced the workspace like a ROS user (setup.bash without `set -u`)."""
-    venv = Path(sys.executable).parent.parent
-    return f"source {venv}/bin/activate; export AMENT_PREFIX_PATH={venv}; source {ws}/install/setup.bash; {body}"
+from conftest import PACKAGES, ROOT, ros_shell, sh
 
 
 def test_every_package_is_valid_ament_python():

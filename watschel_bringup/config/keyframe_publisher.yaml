@@ -1,7 +1,8 @@
-# Parameters of keyframe_publisher (ros2 run watschel_keyframes keyframe_publisher --ros-args --params-file ...)
+# Parameters of keyframe_publisher (ros2 run watschel_keyframes keyframe_publisher --ros-args --params-file ...;
+# twin.launch.py and robot.launch.py, whose gait/profile arguments override the first two).
 /**:
   ros__parameters:
     gait: paper        # name in config/gaits/ or a path to a gait file
     profile: real      # timing profile in the gait file (real | sim | ...)
     cycles: -1         # repetitions of the gait's cycle; -1 = the gait file's count
-    method: grid       # IK: grid (the paper's search on the servo pulse grid) | lattice | analytic
+    method: grid       # IK: grid (the paper's search on the servo pulse grid) | grid-exhaustive | lattice | analytic

@@ -1,12 +1,13 @@
-# servo_bridge_node parameters (any node name or namespace).
+# Parameters of servo_bridge_node (ros2 run watschel_servo_bridge servo_bridge_node --ros-args --params-file ...;
+# robot.launch.py, whose `port` argument overrides the port below). Any node name or namespace.
 /**:
   ros__parameters:
     port: /dev/ttyUSB0       # serial port of the Nano/Uno
-    baud: 115200
+    baud: 115200             # baud rate of the firmware's UART, bit/s
     timeout: 0.5             # s, per request
-    retries: 3
-    repeat: 1                # playbacks per sequence, 0 = forever
+    retries: 3               # resends per request before the link counts as lost
+    repeat: 1                # playbacks per sequence, 0 = forever (<= 65535)
     autoplay: true           # play as soon as the upload is committed
-    diagnostics_period: 1.0  # s
+    diagnostics_period: 1.0  # s, between diagnostics messages
     reconnect_min: 0.2       # s, first reconnect delay; doubles up to reconnect_max
-    reconnect_max: 5.0       # s
+    reconnect_max: 5.0       # s, longest reconnect delay
