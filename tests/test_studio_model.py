@@ -214,6 +214,19 @@ def test_save_keeps_comments_and_unknown_keys_and_validates(gait_file, geometry,
     assert again.timeline() == d.timeline() and again.draft.durations == d.draft.durations
 
 
+def test_save_rewrites_only_the_lines_of_the_edits(doc, gait_file):
+    """Through watschel_keyframes.gaitfile: every line the edits did not touch keeps its bytes."""
+    before = gait_file.read_text().splitlines()
+    doc.set_cycles(3)
+    doc.select(1)
+    doc.set_duration("real", 0.2)
+    doc.save()
+    after = gait_file.read_text().splitlines()
+    assert len(after) == len(before)
+    changed = [(b.strip(), a.strip()) for b, a in zip(before, after) if a != b]
+    assert changed == [("cycles: 6", "cycles: 3"), ("lean_right_first: 0.3", "lean_right_first: 0.2")]
+
+
 def test_small_numbers_are_saved_so_pyyaml_reads_them(doc, gait_file):
     doc.select(0)
     doc.add([0.083, 0.0, 0.00001, -0.000002], "tiny")

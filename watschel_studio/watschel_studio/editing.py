@@ -2,34 +2,29 @@
 kinematics (PoseState), and a gait file being edited with undo/redo and a validated,
 comment-preserving save (GaitDocument).
 
-Everything here is plain Python (numpy, ruamel.yaml) and is tested without a browser; `app.py`
-only wires it to viser widgets, `body.py` draws the robot.
+Everything here is plain Python (numpy; the YAML through watschel_keyframes.gaitfile, the one gait-file
+writer) and is tested without a browser; `app.py` only wires it to viser widgets, `body.py` draws the robot.
 """
 from __future__ import annotations
 
 import copy
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
-from ruamel.yaml.error import YAMLError
 
-from watschel_core.config import ConfigError, Geometry, ServoCalibration, load_geometry, load_servos
+from watschel_core.config import Geometry, ServoCalibration, load_geometry, load_servos
 from watschel_core.names import JOINT_NAMES, POSE_NAMES
 from watschel_core.sequence import KeyframeSequence, SequenceError
 from watschel_ik.kinematics import UnreachableError, forward, inverse
 from watschel_keyframes.gait import Gait, GaitError, gait_path, load_gait
+from watschel_keyframes.gaitfile import DECIMALS, IK_METHOD, flow, number_value, read_document, save_document
 
 SECTIONS = ("start", "cycle", "end")
 """The three parts of a gait's sequence, played start once, cycle `cycles` times, end once."""
 JOINT_SYMBOLS = ("δ11", "δ12", "δ21", "δ22")
-IK_METHOD = "grid"  # the paper's pulse-grid search (eqs. 6-11), what joint_sequence() sends
-DECIMALS = 6  # saved IK variables are rounded to 1 µm / 1 µrad, far below one servo pulse
 
 
 class StudioError(ValueError):
@@ -153,11 +148,10 @@ class GaitDocument:
             gait = load_gait(self.path)
         except GaitError as e:
             raise StudioError(f"cannot open gait: {e}") from None
-        self._yaml = _round_trip_yaml()
-        try:
-            self._doc = self._yaml.load(self.path.read_text())
-        except (OSError, YAMLError) as e:  # load_gait read it a moment ago: only a race gets here
-            raise StudioError(f"cannot open gait: {self.path}: {e}") from None
+        try:  # the round-trip document the save writes the draft into; its text keeps untouched lines
+            self._text, self._doc = read_document(self.path)
+        except GaitError as e:  # load_gait read it a moment ago: only a race gets here
+            raise StudioError(f"cannot open gait: {e}") from None
         self.name = gait.name
         self.draft = Draft.from_gait(gait)
         self.saved = self.draft.copy()
@@ -406,24 +400,20 @@ class GaitDocument:
         for k in [k for k in kfs if k not in d.keyframes]:
             del kfs[k]
         for i, (k, pose) in enumerate(d.keyframes.items()):
-            values = {v: _number(x) for v, x in zip(POSE_NAMES, pose)}
+            values = {v: number_value(x) for v, x in zip(POSE_NAMES, pose)}
             if k in kfs and isinstance(kfs[k], dict):
                 for v, x in values.items():
                     if kfs[k].get(v) != x:
                         kfs[k][v] = x
             else:
-                m = CommentedMap(values)
-                m.fa.set_flow_style()
-                kfs.insert(min(i, len(kfs)), k, m)
+                kfs.insert(min(i, len(kfs)), k, flow(values))
         # file order = draft order (only new keys were inserted; deletions keep the rest in order)
         seq = doc["sequence"]
         for s in SECTIONS:
             if s in seq and isinstance(seq[s], list):
                 seq[s][:] = d.sections[s]
             elif d.sections[s] or s in seq:
-                new = CommentedSeq(d.sections[s])
-                new.fa.set_flow_style()
-                seq[s] = new
+                seq[s] = flow(d.sections[s])
         seq["cycles"] = d.cycles
         for p, durs in d.durations.items():
             target = doc["profiles"][p]["durations"]
@@ -431,65 +421,24 @@ class GaitDocument:
                 del target[k]
             for k, v in durs.items():
                 if target.get(k) != v:
-                    target[k] = _number(v)
+                    target[k] = number_value(v)
         return doc
 
     def save(self, path: str | os.PathLike | None = None) -> Path:
         """Write the draft to `path` (default: the file it came from), validated before it replaces anything.
 
-        The YAML goes to a temporary file beside the target; load_gait() and every profile's
-        joint_sequence() must accept it, else StudioError (the target file is untouched).
+        watschel_keyframes.gaitfile.save_document writes the YAML to a temporary file beside the
+        target; load_gait() and every profile's joint_sequence() must accept it, else StudioError (the
+        target file is untouched). Lines the edits did not touch keep their bytes.
         """
         target = Path(path) if path is not None else self.path
-        if target.suffix not in (".yaml", ".yml"):
-            raise StudioError(f"save: {target}: a gait file must end in .yaml or .yml")
-        if not target.parent.is_dir():
-            raise StudioError(f"save: {target.parent} is not a directory")
         doc = self._updated_doc()
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".yaml", dir=target.parent)
-        tmp = Path(tmp)
         try:
-            with os.fdopen(fd, "w") as f:
-                self._yaml.dump(doc, f)
-            try:
-                gait = load_gait(tmp)
-                for p in gait.profiles:
-                    gait.joint_sequence(p, geometry=self.geometry, method=IK_METHOD, servos=self.servos)
-            except (GaitError, SequenceError, UnreachableError, ConfigError) as e:
-                raise StudioError(f"not saved, {target} unchanged: " + str(e).replace(str(tmp), str(target))) from None
-            if target.exists():
-                os.chmod(tmp, target.stat().st_mode & 0o7777)
-            os.replace(tmp, target)
-        except OSError as e:
-            raise StudioError(f"not saved: {target}: {e.strerror or e}") from None
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-        self._doc = doc
+            text = save_document(target, doc, self._text, geometry=self.geometry, method=IK_METHOD,
+                                 servos=self.servos)
+        except GaitError as e:
+            raise StudioError(str(e)) from None
+        self._text, self._doc = text, doc
         self.path = target
         self.saved = self.draft.copy()
         return target
-
-
-def _represent_float(representer, value: float):
-    """Floats in plain decimal notation: YAML 1.1 readers (PyYAML, load_gait) take '1e-05' for a string."""
-    text = repr(float(value))
-    if "e" in text or "E" in text:
-        text = f"{value:.{DECIMALS + 3}f}".rstrip("0")
-        text += "0" if text.endswith(".") else ""
-    return representer.represent_scalar("tag:yaml.org,2002:float", text)
-
-
-def _round_trip_yaml() -> YAML:
-    y = YAML()  # round-trip: comments, key order, flow style and unknown keys survive
-    y.preserve_quotes = True
-    y.width = 120
-    y.indent(mapping=2, sequence=4, offset=2)
-    y.representer.add_representer(float, _represent_float)
-    return y
-
-
-def _number(x: float):
-    """A float as it should appear in YAML: rounded, and -0.0 written as 0.0."""
-    v = round(float(x), DECIMALS)
-    return 0.0 if v == 0 else v
