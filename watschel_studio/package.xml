@@ -13,7 +13,6 @@
   <exec_depend>watschel_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-ruamel.yaml</exec_depend>
   <!-- PyPI: viser, yourdfpy (requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
