@@ -23,6 +23,9 @@ BRINGUP = ROOT / "watschel_bringup"
 LAUNCH_FILES = sorted((BRINGUP / "launch").glob("*.launch.py"))
 
 
+RCLPY_PARAMETERS = {"use_sim_time", "start_type_description_service"}  # declared by every rclpy node
+
+
 @dataclass
 class LaunchedNode:
     """One launch_ros Node(...) of a launch file, as written there."""
@@ -181,9 +184,13 @@ def test_every_parameter_set_is_one_the_node_declares(colcon_ws, ros_node, tmp_p
             finally:
                 assert proc.poll() is None, (n.executable, (tmp_path / f"{n.executable}.log").read_text())
             for pkg, f in n.param_files:
-                for key, value in file_parameters(install / pkg / "share" / pkg / "config" / f).items():
+                in_file = file_parameters(install / pkg / "share" / pkg / "config" / f)
+                for key, value in in_file.items():
                     assert key in declared, f"{f}: {n.executable} declares no parameter '{key}'"
                     assert _same(declared[key], value), (f, key, declared[key], value)
+                if pkg == "watschel_bringup":  # the node's own file lists all it declares
+                    missing = set(declared) - set(in_file) - RCLPY_PARAMETERS
+                    assert not missing, f"{f} lacks {sorted(missing)}, which {n.executable} declares"
             for key in n.param_names:
                 assert key in declared, f"launch file: {n.executable} declares no parameter '{key}'"
     finally:
