@@ -46,8 +46,9 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-def checked_gait(a: argparse.Namespace) -> Gait:
-    """The gait to play, after checking the arguments; UsageError or GaitError names what is wrong."""
+def checked(a: argparse.Namespace) -> tuple[Gait, int]:
+    """The gait to play and its cycles, after checking the arguments; UsageError or GaitError names what is
+    wrong. Without --cycles: enough that start + cycles last the paper's episode (EPISODE_S), at least one."""
     if a.cycles is not None and a.cycles < 0:
         raise UsageError(f"--cycles must be >= 0, got {a.cycles}")
     if not (a.rate > 0 and math.isfinite(a.rate)):
@@ -55,14 +56,8 @@ def checked_gait(a: argparse.Namespace) -> Gait:
     gait = load_gait(gait_path(a.gait))  # fail early, here, on a bad gait file
     if a.profile not in gait.profiles:
         raise UsageError(f"{gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})")
-    return gait
-
-
-def episode_cycles(gait: Gait, profile: str) -> int:
-    """Gait cycles that make start + cycles last the paper's episode (EPISODE_S), at least one."""
-    d = gait.profiles[profile]
-    cyc = sum(d[n] for n in gait.cycle)
-    return max(1, math.ceil((EPISODE_S - sum(d[n] for n in gait.start)) / cyc))
+    cycles = a.cycles if a.cycles is not None else max(1, gait.cycles_for(EPISODE_S, a.profile))
+    return gait, cycles
 
 
 def offscreen_env(video: bool) -> tuple[dict, bool]:
@@ -149,12 +144,11 @@ def main(argv=None) -> int:
     a = parser().parse_args(argv)
     t_start = time.monotonic()
     try:
-        gait = checked_gait(a)
+        gait, cycles = checked(a)
     except (UsageError, GaitError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     stage_reference()
-    cycles = a.cycles if a.cycles is not None else episode_cycles(gait, a.profile)
     print(f"\n== 2. gait '{gait.name}' ({gait.source}), profile '{a.profile}', {cycles} cycle(s) -> IK -> "
           f"keyframe_sequence")
     env, video = offscreen_env(not a.no_video)
