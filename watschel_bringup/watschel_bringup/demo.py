@@ -10,15 +10,16 @@
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import signal
 import subprocess
 import sys
 import time
 
-from watschel_core.sequence import KeyframeSequence
-from watschel_keyframes.gait import Gait, GaitError, gait_path, load_gait
+from watschel_core.cli import Parser, option
+from watschel_core.config import load_geometry
+from watschel_core.sequence import KeyframeSequence, check_count
+from watschel_keyframes.gait import Gait, gait_path, load_gait
 from watschel_keyframes.ros import receive_sequence
 from watschel_keyframes.table import keyframe_table
 from watschel_lip.report import footstep_table
@@ -28,36 +29,52 @@ from watschel_sim.walk import EPISODE_S, headline
 from .ros import receive_report
 
 
-class UsageError(ValueError):
-    """A command-line value the demo refuses (printed as one line, exit code 2)."""
+class OptionError(ValueError):
+    """A command-line value the demo refuses: one line naming the option, exit status 2."""
+
+    def __init__(self, option: str, reason):
+        super().__init__(f"argument {option}: {reason}")
 
 
-def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="watschel-demo", description=__doc__.splitlines()[0])
+def parser() -> Parser:
+    ap = Parser(prog="watschel-demo", description=__doc__.splitlines()[0])
     ap.add_argument("--gait", default="paper")
     ap.add_argument("--profile", default="sim", help="timing profile (default: sim, the twin's tuned timing)")
-    ap.add_argument("--cycles", type=int, default=None,
+    ap.add_argument("--cycles", type=option(integer=True, low=0), default=None,
                     help=f"gait cycles (default: enough for the paper's {EPISODE_S:g} s episode)")
     ap.add_argument("--foot", default="", help="foot design of config/feet.yaml ('' = default)")
-    ap.add_argument("--rate", type=float, default=5.0, help="twin sim seconds per wall second (default 5)")
+    ap.add_argument("--rate", type=option(low=0, low_open=True), default=5.0,
+                    help="twin sim seconds per wall second (default 5)")
     ap.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
     ap.add_argument("--no-video", action="store_true", help="skip the MP4")
-    ap.add_argument("--timeout", type=float, default=120.0, help="s to wait for the twin's report")
+    ap.add_argument("--timeout", type=option(low=0, low_open=True, unit="s"), default=120.0,
+                    help="s to wait for the twin's report")
     return ap
 
 
-def checked(a: argparse.Namespace) -> tuple[Gait, int]:
-    """The gait to play and its cycles, after checking the arguments; UsageError or GaitError names what is
-    wrong. Without --cycles: enough that start + cycles last the paper's episode (EPISODE_S), at least one."""
-    if a.cycles is not None and a.cycles < 0:
-        raise UsageError(f"--cycles must be >= 0, got {a.cycles}")
-    if not (a.rate > 0 and math.isfinite(a.rate)):
-        raise UsageError(f"--rate must be > 0, got {a.rate}")
-    gait = load_gait(gait_path(a.gait))  # fail early, here, on a bad gait file
+def checked(a: argparse.Namespace) -> tuple[Gait, int, str]:
+    """(gait, cycles, report folder), checked before any process starts; OptionError names the option.
+
+    Without --cycles: Gait.cycles_for the paper's episode (EPISODE_S), at least one. The keyframe count
+    must fit the firmware's store; the report folder is created."""
+    try:
+        gait = load_gait(gait_path(a.gait))
+    except ValueError as e:  # GaitError: the file, the key, the reason
+        raise OptionError("--gait", e) from None
     if a.profile not in gait.profiles:
-        raise UsageError(f"{gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})")
-    cycles = a.cycles if a.cycles is not None else max(1, gait.cycles_for(EPISODE_S, a.profile))
-    return gait, cycles
+        raise OptionError("--profile", f"{gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})")
+    try:
+        cycles = a.cycles if a.cycles is not None else max(1, gait.cycles_for(EPISODE_S, a.profile))
+        check_count(len(gait.start) + len(gait.cycle) * cycles + len(gait.end), load_geometry().max_keyframes,
+                    f"gait '{gait.name}' with {cycles} cycle(s)")
+    except ValueError as e:
+        raise OptionError("--cycles", e) from None
+    out = os.path.abspath(a.out)
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as e:
+        raise OptionError("--out", f"cannot create {out}: {e.strerror}") from None
+    return gait, cycles, out
 
 
 def offscreen_env(video: bool) -> tuple[dict, bool]:
@@ -74,14 +91,11 @@ def offscreen_env(video: bool) -> tuple[dict, bool]:
     return env, video
 
 
-def report_dir(path: str) -> str:
-    """The report folder, created, without a previous run's summary.json (never report old numbers)."""
-    out = os.path.abspath(path)
-    os.makedirs(out, exist_ok=True)
+def clear_summary(out: str) -> None:
+    """Remove a previous run's summary.json from the report folder: never report old numbers."""
     summary = os.path.join(out, "summary.json")
     if os.path.exists(summary):
         os.remove(summary)
-    return out
 
 
 def start_nodes(a: argparse.Namespace, gait: Gait, cycles: int, out: str, video: bool, env: dict):
@@ -144,15 +158,15 @@ def main(argv=None) -> int:
     a = parser().parse_args(argv)
     t_start = time.monotonic()
     try:
-        gait, cycles = checked(a)
-    except (UsageError, GaitError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        gait, cycles, out = checked(a)
+    except OptionError as e:
+        print(f"watschel-demo: error: {e}", file=sys.stderr)
         return 2
     stage_reference()
     print(f"\n== 2. gait '{gait.name}' ({gait.source}), profile '{a.profile}', {cycles} cycle(s) -> IK -> "
           f"keyframe_sequence")
     env, video = offscreen_env(not a.no_video)
-    out = report_dir(a.out)
+    clear_summary(out)
     twin, pub = start_nodes(a, gait, cycles, out, video, env)
     try:
         if stage_sequence(gait, a.profile, cycles, t_start) is None:

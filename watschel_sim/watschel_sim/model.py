@@ -1,49 +1,239 @@
-"""The MuJoCo model of Watschel, built from urdf/watschel.urdf with mujoco.MjSpec (MuJoCo 4.0.1).
+"""The MuJoCo model the twin runs (MuJoCo 4.0.1): which file to load, and the twin's own parameters.
 
-build_spec() adds to the URDF import: a free joint on the hip, the servo model (one position
-actuator `<joint>_act` per servo, 0.2 N m force limit; the 50 deg/s limit is applied to the target by
-`Twin`, since MuJoCo ignores URDF velocity), joint armature and damping, stiff mimic (joint equality)
-constraints, Menagerie default classes `visual`/`collision`, per-design foot meshes and contact
-parameters (config/feet.yaml), sensors, a standing keyframe and, for the scene, floor and light.
-write_mjcf() writes watschel.xml and scene.xml next to the URDF. Units: SI, unscaled (docs/sim.md
-explains why the paper's x100 scaling is not needed).
+urdf/generate.py writes the model once (watschel_sim.mjcf, Menagerie layout): urdf/watschel.xml, the
+robot with the default foot design of config/feet.yaml, urdf/scene.xml (floor and light, includes
+it) and, for every other design, urdf/feet/<design>.xml with urdf/feet/scene_<design>.xml. Choosing
+a foot design is choosing a file: `load_spec(foot)` reads that scene, nothing is rebuilt.
+
+config/twin.yaml holds what only the twin adds to the robot (solver, servo model and its plausible
+ranges, armature, mimic stiffness, standing pose, fall thresholds). The generator writes its physics
+into the files through `apply_config`; `Twin(config=...)` applies another config the same way. Units:
+SI, unscaled (docs/sim.md explains why the paper's x100 scaling is not needed).
+
+The hobby servo is `ServoModel` (speed and torque limit, gain, damping, deadband, latency): its nominal
+values come from twin.yaml and config/watschel.yaml, replaced by config/servo_identified.yaml where
+`watschel-sim identify` wrote one (`load_servo`); `ServoRanges` holds twin.yaml's plausible range of
+each parameter, `servo_setpoints` is its command path step by step (shared by the twin and the
+identification rig), `apply_servo` writes its actuator part into a compiled model.
 """
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from watschel_core.config import ConfigError, Geometry, get, load_geometry, read_yaml
+from watschel_core.config import ConfigError, Geometry, config_dir, get, load_geometry, read_yaml
 from watschel_core.names import POSE_NAMES
+from watschel_core.numbers import number
 from watschel_ik.kinematics import inverse
 
-from .description import SIDES, URDF_NAME, Feet, FootDesign, description_dir, foot_inertial, load_feet, load_parts
+from .description import description_dir, get_vector, load_feet
 
-TWIN_CONFIG = Path(__file__).resolve().parent.parent / "config" / "twin.yaml"
+TWIN_FILE = "twin.yaml"
+IDENTIFIED_FILE = "servo_identified.yaml"   # written by watschel-sim identify, read by load_servo when present
 ROBOT_XML = "watschel.xml"
 SCENE_XML = "scene.xml"
+FEET_DIR = "feet"          # urdf/feet/: the model variants of the non-default foot designs
 BASE = "base_link"
 FREE_JOINT = "floating_base"
-FLOOR = "floor"
-VISUAL_GROUP, COLLISION_GROUP = 2, 3
 
 
-def twin_config_path() -> Path:
-    if os.environ.get("WATSCHEL_TWIN_CONFIG"):
-        return Path(os.environ["WATSCHEL_TWIN_CONFIG"])
-    if TWIN_CONFIG.is_file():
-        return TWIN_CONFIG
-    try:
-        from ament_index_python.packages import get_package_share_directory
+# ----------------------------------------------------------------------------- the servo
+SERVO_PARAMS = ("speed", "torque", "kp", "kv", "deadband", "latency_frames")
+SERVO_UNITS = {"speed": "rad/s", "torque": "N m", "kp": "N m/rad", "kv": "N m s/rad", "deadband": "us",
+               "latency_frames": "frames"}
 
-        return Path(get_package_share_directory("watschel_sim")) / "config" / "twin.yaml"
-    except Exception:
-        return TWIN_CONFIG
+
+def _servo_number(value, param: str, name: str, error=ValueError):
+    """One ServoModel parameter, checked: speed, torque, kp > 0; kv, deadband >= 0; latency_frames an integer >= 0."""
+    if param in ("speed", "torque", "kp"):
+        return number(value, name, low=0, low_open=True, error=error)
+    return number(value, name, low=0, integer=param == "latency_frames", error=error)
+
+
+@dataclass(frozen=True)
+class ServoModel:
+    """A hobby position servo (the same for every joint); docs/sim.md "Servo model".
+
+    Every physics step the servo receives the pulse of servo frame n - latency_frames (the pulse takes
+    effect that many 20 ms frames late), ignores a pulse that differs by less than `deadband` µs from
+    the one it acts on, moves its set point toward that pulse's angle by at most speed * timestep, and
+    its motor applies torque = clamp(kp (set point - q) - kv q̇, ±torque). No backlash: nothing
+    measured on Watschel's servos says how much, and a horn step response cannot identify it.
+    """
+
+    speed: float               # rad/s, speed limit of the set point (config/watschel.yaml servo_model.max_speed)
+    torque: float              # N m, actuator force limit (servo_model.max_torque)
+    kp: float                  # N m / rad, position gain
+    kv: float                  # N m s / rad, velocity damping of the motor
+    deadband: float = 0.0      # µs, pulse changes smaller than this are ignored
+    latency_frames: int = 0    # servo frames (config/servos.yaml frame_period) a pulse takes effect late
+    source: str = field(default="", compare=False)   # where the values came from
+
+    def __post_init__(self):
+        for p in SERVO_PARAMS:
+            object.__setattr__(self, p, _servo_number(getattr(self, p), p, f"servo {p} ({SERVO_UNITS[p]})"))
+
+    def replace(self, source: str | None = None, **values) -> "ServoModel":
+        """This servo with some parameters replaced (checked like the constructor's)."""
+        unknown = set(values) - set(SERVO_PARAMS)
+        if unknown:
+            raise ValueError(f"unknown servo parameter(s) {sorted(unknown)}; have {list(SERVO_PARAMS)}")
+        return replace(self, **values, source=self.source if source is None else source)
+
+    def scaled(self, speed: float = 1.0, torque: float = 1.0, kp: float = 1.0, kv: float = 1.0) -> "ServoModel":
+        """Factors on the continuous parameters (a perturbed twin: `twin.servo = twin.servo.scaled(speed=0.9)`)."""
+        f = {"speed": speed, "torque": torque, "kp": kp, "kv": kv}
+        for k, v in f.items():
+            number(v, f"servo {k} factor", low=0, low_open=True)
+        label = ", ".join(f"{k} x{v:g}" for k, v in f.items() if v != 1.0)
+        return self.replace(**{k: getattr(self, k) * v for k, v in f.items()},
+                            source=f"{self.source}, {label}" if label else self.source)
+
+    def as_dict(self) -> dict:
+        """The parameters with their units in the keys, for summary.json and reports."""
+        return {"speed_rad_s": self.speed, "speed_deg_s": math.degrees(self.speed), "torque_n_m": self.torque,
+                "kp_n_m_per_rad": self.kp, "kv_n_m_s_per_rad": self.kv, "deadband_us": self.deadband,
+                "latency_frames": self.latency_frames, "source": self.source}
+
+
+def _range_text(param: str, low: float, high: float) -> str:
+    if param == "speed":
+        return f"[{low:.6g}, {high:.6g}] rad/s ([{math.degrees(low):.4g}, {math.degrees(high):.4g}] deg/s)"
+    return f"[{low:g}, {high:g}] {SERVO_UNITS[param]}"
+
+
+@dataclass(frozen=True)
+class ServoRanges:
+    """The plausible range [low, high] of every ServoModel parameter (twin.yaml `servo.ranges`)."""
+
+    bounds: dict               # param -> (low, high)
+    source: str = ""
+
+    def __getitem__(self, param: str) -> tuple:
+        return self.bounds[param]
+
+    def check(self, servo: ServoModel, names: dict | None = None, error=ValueError) -> ServoModel:
+        """`servo` if every parameter lies in its range, else `error` naming it (names: param -> option name)."""
+        for p in SERVO_PARAMS:
+            low, high = self.bounds[p]
+            v = getattr(servo, p)
+            if not low <= v <= high:
+                shown = f"{v:.6g} rad/s ({math.degrees(v):.4g} deg/s)" if p == "speed" else f"{v:g}"
+                raise error(f"{(names or {}).get(p, 'servo ' + p)} must be in {_range_text(p, low, high)}, the "
+                            f"plausible range of {self.source or TWIN_FILE} 'servo.ranges.{p}'; got {shown}")
+        return servo
+
+    def pick(self, servo: ServoModel, names: dict | None = None, **values) -> ServoModel:
+        """`servo` with `values` (None: keep) replaced, each checked against its range (CLI options:
+        `ranges.pick(servo, {"speed": "--servo-speed"}, speed=math.radians(deg_s))`)."""
+        given = {k: v for k, v in values.items() if v is not None}
+        names = names or {}
+        for k, v in given.items():   # the type first, with the option's name
+            if k not in SERVO_PARAMS:
+                raise ValueError(f"unknown servo parameter '{k}'; have {list(SERVO_PARAMS)}")
+            _servo_number(v, k, names.get(k, f"servo {k}"))
+        if not given:
+            return servo
+        label = ", ".join(f"{names.get(k, k)} {(math.degrees(v) if k == 'speed' else v):g}" for k, v in given.items())
+        return self.check(servo.replace(**given, source=f"{servo.source}; {label}" if servo.source else label),
+                          names)
+
+
+def _load_ranges(d: dict, path) -> ServoRanges:
+    bounds = {}
+    for p in SERVO_PARAMS:
+        node = get(d, f"servo.ranges.{p}", path, kind=list)
+        if len(node) != 2:
+            raise ConfigError(f"{path}: 'servo.ranges.{p}' must be [low, high], got {node!r}")
+        low, high = (_servo_number(v, p, f"{path}: 'servo.ranges.{p}[{k}]'", ConfigError) for k, v in enumerate(node))
+        if not low <= high:
+            raise ConfigError(f"{path}: 'servo.ranges.{p}': low ({low:g}) must be <= high ({high:g})")
+        bounds[p] = (low, high)
+    return ServoRanges(bounds, source=str(path))
+
+
+def nominal_servo(config: "TwinConfig | None" = None, geometry: Geometry | None = None) -> ServoModel:
+    """The nominal servo: speed and torque of config/watschel.yaml, gain, damping, deadband, latency of twin.yaml."""
+    cfg = config or load_twin_config()
+    g = geometry or load_geometry()
+    servo = ServoModel(g.max_speed, g.max_torque, cfg.kp, cfg.kv, cfg.deadband, cfg.latency_frames,
+                       source=f"nominal ({Path(cfg.source).name or TWIN_FILE}, {Path(g.source).name or 'watschel.yaml'})")
+    return cfg.servo_ranges.check(servo, {p: f"nominal servo {p}" for p in SERVO_PARAMS}, error=ConfigError)
+
+
+def load_servo(config: "TwinConfig | None" = None, geometry: Geometry | None = None,
+               identified: str | os.PathLike | None = None) -> ServoModel:
+    """The servo the twin uses: nominal_servo(), with the values of config/servo_identified.yaml (`identified`)
+    replacing the nominal ones when that file exists. Each value is range-checked; errors name file and key."""
+    cfg = config or load_twin_config()
+    servo = nominal_servo(cfg, geometry)
+    path = Path(identified) if identified is not None else config_dir() / IDENTIFIED_FILE
+    if identified is None and not path.is_file():
+        return servo
+    values = read_identified(path, cfg.servo_ranges)
+    return cfg.servo_ranges.check(servo.replace(**values, source=f"identified ({path})"), error=ConfigError)
+
+
+def read_identified(path: str | os.PathLike, ranges: ServoRanges) -> dict:
+    """The `servo:` values (a subset of SERVO_PARAMS) of an identified-servo file, each checked against `ranges`."""
+    d = read_yaml(path)
+    node = get(d, "servo", path, kind=dict)
+    unknown = set(node) - set(SERVO_PARAMS)
+    if unknown:
+        raise ConfigError(f"{path}: 'servo' has unknown key(s) {sorted(unknown)}; have {list(SERVO_PARAMS)}")
+    values = {k: _servo_number(node[k], k, f"{path}: 'servo.{k}'", ConfigError) for k in SERVO_PARAMS if k in node}
+    for k, v in values.items():
+        low, high = ranges[k]
+        if not low <= v <= high:
+            raise ConfigError(f"{path}: 'servo.{k}' = {v:g} is outside the plausible range {_range_text(k, low, high)} "
+                              f"of {ranges.source} 'servo.ranges.{k}'")
+    return values
+
+
+def servo_setpoints(pulses, servo: ServoModel, timestep: float, to_angle, held, ctrl):
+    """The servo's command path over n steps: deadband, then the speed limit (the latency is the caller's,
+    a shift of the pulse signal by latency_frames frames).
+
+    pulses (n, J) µs: the pulse each step receives; held (J,): the pulse the servo acted on before;
+    ctrl (J,) rad: its set point before; to_angle: pulses -> rad. Returns (set points (n, J) rad,
+    the pulses acted on (n, J), the last set point (J,)).
+    """
+    pulses = np.asarray(pulses, float)
+    acted = pulses.copy()
+    if servo.deadband > 0:
+        db = servo.deadband
+        h = [float(v) for v in held]
+        for k, row in enumerate(pulses.tolist()):
+            for j, p in enumerate(row):
+                if abs(p - h[j]) >= db:   # a change of less than the deadband is ignored
+                    h[j] = p
+            acted[k] = h
+    goal = np.asarray(to_angle(acted), float)
+    d = servo.speed * timestep
+    c = [float(v) for v in ctrl]
+    out = np.empty_like(goal)
+    for k, row in enumerate(goal.tolist()):
+        for j, g in enumerate(row):
+            e = g - c[j]
+            c[j] += d if e > d else (-d if e < -d else e)   # at most speed * timestep per step
+        out[k] = c
+    return out, acted, np.array(c)
+
+
+def apply_servo(model: mujoco.MjModel, servo: ServoModel, joint_names) -> None:
+    """Write the servo's actuator part (kp, kv, torque limit) into a compiled model, for `joint_names`' actuators."""
+    for name in joint_names:
+        a = model.actuator(f"{name}_act").id
+        j = model.joint(name).id
+        model.actuator_gainprm[a, 0] = servo.kp          # torque = kp ctrl - kp q - kv qdot
+        model.actuator_biasprm[a, :3] = [0.0, -servo.kp, -servo.kv]
+        model.actuator_forcerange[a] = [-servo.torque, servo.torque]
+        model.jnt_actfrcrange[j] = [-servo.torque, servo.torque]
 
 
 @dataclass(frozen=True)
@@ -56,7 +246,10 @@ class TwinConfig:
     equality_solref: tuple
     equality_solimp: tuple
     kp: float
-    dampratio: float
+    kv: float
+    deadband: float
+    latency_frames: int
+    servo_ranges: "ServoRanges"
     servo_armature: float
     servo_damping: float
     mimic_armature: float
@@ -73,131 +266,79 @@ INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtInteg
 CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
 
 
+def _choice(d: dict, key: str, path, choices: dict) -> str:
+    value = get(d, key, path, kind=str)
+    if value not in choices:
+        raise ConfigError(f"{path}: '{key}' is '{value}', not one of {sorted(choices)}")
+    return value
+
+
 def load_twin_config(path: str | os.PathLike | None = None) -> TwinConfig:
-    path = Path(path) if path is not None else twin_config_path()
+    """config/twin.yaml (found by watschel_core.config.config_dir()); errors name the file and the key."""
+    path = Path(path) if path is not None else config_dir() / TWIN_FILE
     d = read_yaml(path)
-
-    def vec(key, n):
-        v = get(d, key, path, kind=list)
-        if len(v) != n or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-                                  for x in v):
-            raise ConfigError(f"{path}: '{key}' must be a list of {n} finite numbers, got {v!r}")
-        return tuple(float(x) for x in v)
-
-    integrator = get(d, "physics.integrator", path, kind=str)
-    if integrator not in INTEGRATORS:
-        raise ConfigError(f"{path}: 'physics.integrator' is '{integrator}', not one of {sorted(INTEGRATORS)}")
     timestep = get(d, "physics.timestep", path, positive=True)
-    cone = get(d, "physics.cone", path, kind=str)
-    if cone not in CONES:
-        raise ConfigError(f"{path}: 'physics.cone' is '{cone}', not one of {sorted(CONES)}")
-    eq_solref = vec("physics.equality_solref", 2)
+    eq_solref = get_vector(d, "physics.equality_solref", path, 2)
     if eq_solref[0] < 2 * timestep:
         raise ConfigError(f"{path}: 'physics.equality_solref[0]' ({eq_solref[0]} s) must be >= 2 timesteps "
                           f"({2 * timestep} s), or MuJoCo silently softens it")
-    standing = tuple(get(d, f"standing.{k}", path) for k in POSE_NAMES)
+    positive = {k: get(d, k, path, positive=True) for k in (
+        "servo.kp", "servo.kv", "servo.armature", "servo.damping", "mimic.armature", "mimic.damping",
+        "fall_tilt", "fall_height")}
+    deadband = _servo_number(get(d, "servo.deadband", path), "deadband", f"{path}: 'servo.deadband'", ConfigError)
+    latency = _servo_number(get(d, "servo.latency_frames", path, kind=int), "latency_frames",
+                            f"{path}: 'servo.latency_frames'", ConfigError)
+    ranges = _load_ranges(d, path)
+    for k, v in (("kp", positive["servo.kp"]), ("kv", positive["servo.kv"]), ("deadband", deadband),
+                 ("latency_frames", latency)):
+        low, high = ranges[k]
+        if not low <= v <= high:
+            raise ConfigError(f"{path}: 'servo.{k}' = {v:g} is outside its plausible range 'servo.ranges.{k}' "
+                              f"{_range_text(k, low, high)}")
     return TwinConfig(
-        timestep=timestep, integrator=integrator, cone=cone,
+        timestep=timestep, integrator=_choice(d, "physics.integrator", path, INTEGRATORS),
+        cone=_choice(d, "physics.cone", path, CONES),
         iterations=get(d, "physics.iterations", path, kind=int, positive=True),
         ls_iterations=get(d, "physics.ls_iterations", path, kind=int, positive=True),
-        equality_solref=eq_solref, equality_solimp=vec("physics.equality_solimp", 5),
-        kp=get(d, "servo.kp", path, positive=True), dampratio=get(d, "servo.dampratio", path, positive=True),
-        servo_armature=get(d, "servo.armature", path, positive=True),
-        servo_damping=get(d, "servo.damping", path, positive=True),
-        mimic_armature=get(d, "mimic.armature", path, positive=True),
-        mimic_damping=get(d, "mimic.damping", path, positive=True),
-        standing=standing, fall_tilt=get(d, "fall_tilt", path, positive=True),
-        fall_height=get(d, "fall_height", path, positive=True), source=str(path))
+        equality_solref=eq_solref, equality_solimp=get_vector(d, "physics.equality_solimp", path, 5),
+        kp=positive["servo.kp"], kv=positive["servo.kv"], deadband=deadband, latency_frames=latency,
+        servo_ranges=ranges,
+        servo_armature=positive["servo.armature"], servo_damping=positive["servo.damping"],
+        mimic_armature=positive["mimic.armature"], mimic_damping=positive["mimic.damping"],
+        standing=tuple(get(d, f"standing.{k}", path) for k in POSE_NAMES),
+        fall_tilt=positive["fall_tilt"], fall_height=positive["fall_height"], source=str(path))
 
 
-def _foot_design(foot, feet: Feet) -> FootDesign:
-    if foot is None:
-        return feet[feet.default]
-    if isinstance(foot, FootDesign):
-        return foot
-    return feet[foot]
+# ----------------------------------------------------------------------------- the files
+def scene_path(foot: str | None = None) -> Path:
+    """The scene of one foot design (default: config/feet.yaml's `default`), in the description folder."""
+    feet = load_feet()
+    design = feet[feet.default if foot is None else foot].name  # unknown designs: one error naming feet.yaml
+    if design == feet.default:
+        return description_dir() / SCENE_XML
+    return description_dir() / FEET_DIR / f"scene_{design}.xml"
 
 
-def build_spec(foot: str | FootDesign | None = None, scene: bool = True, config: TwinConfig | None = None,
-               geometry: Geometry | None = None, urdf: str | os.PathLike | None = None) -> mujoco.MjSpec:
-    """MjSpec of the twin with one foot design (default: config/feet.yaml's `default`)."""
-    cfg = config or load_twin_config()
-    g = geometry or load_geometry()
-    parts = load_parts()
-    feet = load_feet(densities=parts["density"])
-    design = _foot_design(foot, feet)
-    urdf = Path(urdf) if urdf is not None else description_dir() / URDF_NAME
-    if not urdf.is_file():
-        raise ConfigError(f"{urdf}: missing; run urdf/generate.py")
-    spec = mujoco.MjSpec.from_file(str(urdf))
-    spec.modelname = "watschel"
-    spec.meshdir = str(urdf.parent / "meshes")
+def load_spec(foot: str | None = None) -> mujoco.MjSpec:
+    """The MjSpec of one foot design's scene, read from the generated MJCF (compile it, or edit it first)."""
+    path = scene_path(foot)
+    if not path.is_file():
+        raise ConfigError(f"{path}: missing; run urdf/generate.py")
+    return mujoco.MjSpec.from_file(str(path))
 
+
+def apply_config(spec: mujoco.MjSpec, cfg: TwinConfig, geometry: Geometry) -> None:
+    """Write twin.yaml's physics into a spec: solver options, joint armature and damping, mimic stiffness, servo gain.
+
+    The spec must have its actuators; the standing keyframe is not updated (Twin.reset computes the pose itself).
+    """
     o = spec.option
     o.timestep = cfg.timestep
     o.integrator = INTEGRATORS[cfg.integrator]
     o.cone = CONES[cfg.cone]
     o.iterations = cfg.iterations
     o.ls_iterations = cfg.ls_iterations
-    spec.compiler.autolimits = True
-
-    # Menagerie default classes: visual geoms never collide, collision geoms hit only the floor.
-    main = spec.default
-    main.geom.condim = 3
-    visual = spec.add_default("visual", main)
-    visual.geom.contype, visual.geom.conaffinity, visual.geom.group = 0, 0, VISUAL_GROUP
-    visual.geom.density = 0
-    collision = spec.add_default("collision", main)
-    collision.geom.contype, collision.geom.conaffinity, collision.geom.group = 1, 0, COLLISION_GROUP
-    foot_cls = spec.add_default("foot", collision)
-    foot_cls.geom.priority = 1  # foot-floor contacts use the foot design's parameters (feet.yaml)
-    foot_cls.geom.friction = design.friction
-    foot_cls.geom.solref = design.solref
-    foot_cls.geom.solimp = design.solimp
-
-    base = spec.body(BASE)
-    base.add_freejoint(name=FREE_JOINT)
-    base.add_site(name="imu", pos=[0, 0, 0], size=[0.004, 0, 0], group=4)
-
-    for side in SIDES:  # swap in the chosen sole (the URDF carries the default design's)
-        mesh_name = f"{side}_foot_{design.name}"
-        if spec.mesh(mesh_name) is None:
-            spec.add_mesh(name=mesh_name, file=f"{mesh_name}.stl")
-        body = spec.body(f"{side}_foot")
-        for geom in body.geoms:
-            geom.meshname = mesh_name
-        inertial = foot_inertial(design, side, parts)
-        body.mass = inertial.mass
-        body.ipos = inertial.com
-        body.fullinertia = [inertial.inertia[0, 0], inertial.inertia[1, 1], inertial.inertia[2, 2],
-                            inertial.inertia[0, 1], inertial.inertia[0, 2], inertial.inertia[1, 2]]
-        body.explicitinertial = True
-        body.add_site(name=f"{side}_foot_site", pos=[0, 0, 0], size=[0.003, 0, 0], group=4)
-        # touch sensor volume: a box around the sole
-        body.add_site(name=f"{side}_sole_site", type=mujoco.mjtGeom.mjGEOM_BOX, group=5,
-                      pos=[0, 0, -design.height / 2],
-                      size=[design.length / 2 + 0.002, design.width / 2 + 0.002, design.height / 2 + 0.003],
-                      rgba=[0, 1, 0, 0.2])
-
-    counts: dict[str, int] = {}
-    for geom in spec.geoms:
-        body = geom.parent.name
-        is_visual = geom.contype == 0 and geom.conaffinity == 0
-        kind = "visual" if is_visual else "collision"
-        k = counts.get(body + kind, 0)
-        counts[body + kind] = k + 1
-        geom.name = f"{body}_{kind}" + (f"_{k}" if k else "")
-        cls = visual if is_visual else (foot_cls if body.endswith("_foot") else collision)
-        geom.classname = cls
-        geom.contype, geom.conaffinity, geom.group = cls.geom.contype, cls.geom.conaffinity, cls.geom.group
-        if is_visual:
-            geom.density = 0
-        else:
-            geom.rgba = [0.5, 0.5, 0.5, 0.5]
-            geom.priority = cls.geom.priority
-            geom.friction, geom.solref, geom.solimp = cls.geom.friction, cls.geom.solref, cls.geom.solimp
-
-    servo_joints = set(g.joint_names)
+    servo_joints = set(geometry.joint_names)
     for joint in spec.joints:
         if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
             continue
@@ -205,58 +346,14 @@ def build_spec(foot: str | FootDesign | None = None, scene: bool = True, config:
             joint.armature, joint.damping = cfg.servo_armature, [cfg.servo_damping, 0, 0]
         else:
             joint.armature, joint.damping = cfg.mimic_armature, [cfg.mimic_damping, 0, 0]
-    for eq in spec.equalities:  # URDF <mimic> became joint equality constraints
+    for eq in spec.equalities:  # the URDF <mimic> joints, as joint equality constraints
         eq.solref = cfg.equality_solref
         eq.solimp = cfg.equality_solimp
-        eq.name = f"{eq.name1}_mimic"
-
-    for name, lo, hi in zip(g.joint_names, g.lower, g.upper):
-        act = spec.add_actuator(name=f"{name}_act", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_position(kp=cfg.kp, dampratio=cfg.dampratio)
-        act.ctrlrange = [lo, hi]
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.forcerange = [-g.max_torque, g.max_torque]  # the servo's 0.2 N m peak (paper II-E)
-        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-
-    sensor = mujoco.mjtSensor
-    obj = mujoco.mjtObj
-    spec.add_sensor(name="com", type=sensor.mjSENS_SUBTREECOM, objtype=obj.mjOBJ_BODY, objname=BASE)
-    spec.add_sensor(name="base_pos", type=sensor.mjSENS_FRAMEPOS, objtype=obj.mjOBJ_XBODY, objname=BASE)
-    spec.add_sensor(name="base_quat", type=sensor.mjSENS_FRAMEQUAT, objtype=obj.mjOBJ_XBODY, objname=BASE)
-    for side in SIDES:
-        spec.add_sensor(name=f"{side}_foot_touch", type=sensor.mjSENS_TOUCH, objtype=obj.mjOBJ_SITE,
-                        objname=f"{side}_sole_site")
-    for name in g.joint_names:
-        spec.add_sensor(name=f"{name}_torque", type=sensor.mjSENS_ACTUATORFRC, objtype=obj.mjOBJ_ACTUATOR,
-                        objname=f"{name}_act")
-
-    if scene:
-        add_scene(spec)
-    q_stand = standing_joints(cfg, g)
-    model = spec.compile()
-    qpos = stand_qpos(model, q_stand)
-    spec.add_key(name="stand", qpos=qpos, ctrl=q_stand)
-    return spec
+    for act in spec.actuators:  # torque = kp (target - q) - kv qdot (the nominal servo; Twin applies its own)
+        act.set_to_position(kp=cfg.kp, kv=cfg.kv)
 
 
-def add_scene(spec: mujoco.MjSpec) -> None:
-    """Floor, light, sky and camera defaults of scene.xml (the same values SCENE_TEMPLATE writes)."""
-    spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 720
-    spec.visual.global_.azimuth, spec.visual.global_.elevation = 140, -20
-    spec.stat.center, spec.stat.extent = [0, 0, 0.06], 0.3
-    spec.add_texture(name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
-                     builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.3, 0.5, 0.7], rgb2=[0, 0, 0],
-                     width=512, height=3072)
-    spec.add_texture(name="groundplane", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, mark=mujoco.mjtMark.mjMARK_EDGE,
-                     rgb1=[0.2, 0.3, 0.4], rgb2=[0.1, 0.2, 0.3], markrgb=[0.8, 0.8, 0.8], width=300, height=300)
-    spec.add_material(name="groundplane", texrepeat=[5, 5], reflectance=0.2, texuniform=True,
-                      textures=["", "groundplane"])
-    spec.worldbody.add_light(name="top", pos=[0, 0, 1.5], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-    spec.worldbody.add_geom(name=FLOOR, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
-                            material="groundplane", contype=1, conaffinity=1, group=0)
-
-
+# ----------------------------------------------------------------------------- poses
 def standing_joints(config: TwinConfig | None = None, geometry: Geometry | None = None) -> np.ndarray:
     """Joint angles (4,) of the standing keyframe (twin.yaml `standing`, through the IK)."""
     cfg = config or load_twin_config()
@@ -301,60 +398,25 @@ def lowest_sole_point(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     return low
 
 
+def free_joint_qpos(model: mujoco.MjModel) -> int | None:
+    """qpos address of the hip's free joint, None in a fixed-base variant (tests, servo identification)."""
+    try:
+        return int(model.jnt_qposadr[model.joint(FREE_JOINT).id])
+    except KeyError:
+        return None
+
+
 def stand_qpos(model: mujoco.MjModel, q4, xy=(0.0, 0.0), joint_names=None) -> np.ndarray:
     """qpos with the servo angles q4, hip upright, and the lowest sole point exactly on the floor."""
     names = joint_names or [model.actuator(a).name[:-4] for a in range(model.nu)]
     data = mujoco.MjData(model)
     qpos = model.qpos0.copy()
     set_joints(model, qpos, q4, names)
-    try:
-        a = model.jnt_qposadr[model.joint(FREE_JOINT).id]
-    except KeyError:  # a fixed-base variant (tests, servo identification): nothing to place
+    a = free_joint_qpos(model)
+    if a is None:  # fixed base: nothing to place
         return qpos
     qpos[a:a + 7] = [xy[0], xy[1], 0.0, 1, 0, 0, 0]
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
     qpos[a + 2] = -lowest_sole_point(model, data)
     return qpos
-
-
-def build_model(foot=None, scene=True, config=None, geometry=None) -> mujoco.MjModel:
-    return build_spec(foot, scene=scene, config=config, geometry=geometry).compile()
-
-
-SCENE_TEMPLATE = """<!-- Generated by urdf/generate.py (watschel_sim.model.write_mjcf). Do not edit: regenerate. -->
-<mujoco model="watschel scene">
-  <include file="{robot}"/>
-
-  <statistic center="0 0 0.06" extent="0.3"/>
-
-  <visual>
-    <global azimuth="140" elevation="-20" offwidth="1280" offheight="720"/>
-  </visual>
-
-  <asset>
-    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
-    <texture name="groundplane" type="2d" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
-      markrgb="0.8 0.8 0.8" width="300" height="300"/>
-    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5" reflectance="0.2"/>
-  </asset>
-
-  <worldbody>
-    <light name="top" pos="0 0 1.5" dir="0 0 -1" type="directional"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="groundplane" contype="1" conaffinity="1" group="0"/>
-  </worldbody>
-</mujoco>
-"""
-
-
-def write_mjcf(out_dir: str | os.PathLike | None = None, foot=None) -> list[Path]:
-    """Write watschel.xml (the robot, meshes from meshes/) and scene.xml (floor, light; includes it)."""
-    out = Path(out_dir) if out_dir is not None else description_dir()
-    spec = build_spec(foot, scene=False, urdf=out / URDF_NAME)
-    spec.meshdir = "meshes"
-    xml = spec.to_xml()
-    header = ("<!-- Generated by urdf/generate.py (watschel_sim.model.write_mjcf) from watschel.urdf, "
-              "config/feet.yaml and watschel_sim/config/twin.yaml. Do not edit: regenerate. -->\n")
-    (out / ROBOT_XML).write_text(header + xml)
-    (out / SCENE_XML).write_text(SCENE_TEMPLATE.format(robot=ROBOT_XML))
-    return [out / ROBOT_XML, out / SCENE_XML]

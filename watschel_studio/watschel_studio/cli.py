@@ -7,11 +7,13 @@ Runs until Ctrl-C or SIGTERM. Without a ROS 2 middleware (rclpy) everything but 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
 import webbrowser
 
+from watschel_core.cli import Parser
 from watschel_core.config import ConfigError
 
 from .app import Studio
@@ -29,7 +31,7 @@ def _port(text: str) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="watschel-studio", description=__doc__.splitlines()[0])
+    ap = Parser(prog="watschel-studio", description=__doc__.splitlines()[0])
     ap.add_argument("--gait", default="paper",
                     help="gait file to edit, or a name in config/gaits/ (default: paper)")
     ap.add_argument("--port", type=_port, default=8080, help="HTTP port (default 8080; the next free one if taken)")
@@ -42,6 +44,9 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    if args.urdf is not None and (os.path.isdir(args.urdf) or not os.access(args.urdf, os.R_OK)):
+        print(f"watschel-studio: error: argument --urdf: cannot read {args.urdf!r}", file=sys.stderr)
+        return 2
     try:
         studio = Studio(args.gait, host=args.host, port=args.port, urdf=args.urdf, foot=args.foot)
     except (StudioError, ConfigError) as e:
