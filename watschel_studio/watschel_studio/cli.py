@@ -2,8 +2,7 @@
 
     watschel-studio [--gait FILE] [--port N] [--no-browser]
 
-Runs until Ctrl-C or SIGTERM. Without ROS 2 everything but "Publish" works; without the MuJoCo
-twin (watschel_sim) everything but the physics preview works.
+Runs until Ctrl-C or SIGTERM. Without a ROS 2 middleware (rclpy) everything but "Publish" works.
 """
 from __future__ import annotations
 
@@ -15,6 +14,10 @@ import threading
 import webbrowser
 
 from watschel_core.cli import Parser
+from watschel_core.config import ConfigError
+
+from .app import Studio
+from .editing import StudioError
 
 
 def _port(text: str) -> int:
@@ -44,11 +47,6 @@ def main(argv=None) -> int:
     if args.urdf is not None and (os.path.isdir(args.urdf) or not os.access(args.urdf, os.R_OK)):
         print(f"watschel-studio: error: argument --urdf: cannot read {args.urdf!r}", file=sys.stderr)
         return 2
-    from watschel_core.config import ConfigError
-
-    from .app import Studio
-    from .model import StudioError
-
     try:
         studio = Studio(args.gait, host=args.host, port=args.port, urdf=args.urdf, foot=args.foot)
     except (StudioError, ConfigError) as e:
