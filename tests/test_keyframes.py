@@ -131,7 +131,7 @@ profiles:
     ("hip_z: 0.083, alpha: 0.2", "hip_z: .nan, alpha: 0.2", r"'keyframes.b.hip_z' must be a finite number"),
     ("alpha: 0.2, stepp_diff_1", "alpha: 0.2, hipz: 1, stepp_diff_1", r"'keyframes.b' has unknown key\(s\) \['hipz'\]"),
     ("cycle: [b, a]", "cycle: [b, c]", r"'sequence.cycle' names unknown keyframe 'c'"),
-    ("cycles: 2", "cycles: -1", r"'sequence.cycles' must be >= 0, got -1"),
+    ("cycles: 2", "cycles: -1", r"'sequence.cycles' must be an integer >= 0, got -1"),
     ("b: 0.2}", "b: 0}", r"'profiles.real.durations.b' must be > 0, got 0"),
     ("b: 0.2}", "x: 0.2}", r"'profiles.real.durations' names unknown keyframe 'x'"),
     ("keyframes:", "keyframes: []\nold:", r"'keyframes' must be a non-empty mapping"),
@@ -177,7 +177,7 @@ def test_gait_timing_methods():
         gait.with_profile("bad", dict(real, lean_left=0.0))
     with pytest.raises(GaitError, match="no timing profile 'fast'"):
         gait.times("fast")
-    with pytest.raises(GaitError, match="duration must be a finite number, got nan"):
+    with pytest.raises(GaitError, match="duration must be a finite number >= 0, got nan"):
         gait.cycles_for(float("nan"), "real")
 
 

@@ -138,7 +138,7 @@ def _write(tmp_path, data, name="feet.yaml"):
     (lambda d: d["designs"]["tpu_table"]["contact"].update(solref=[-0.004, 1.0]), "designs.tpu_table.contact.solref[0]"),
     (lambda d: d["designs"]["tpu_mat"]["sole"].pop("height"), "designs.tpu_mat.sole.height"),
     (lambda d: d.update(default="steel"), "'default' is 'steel'"),
-    (lambda d: d.update(facets=1), "'facets' must be >= 2"),
+    (lambda d: d.update(facets=1), "'facets' must be an integer >= 2"),
 ])
 def test_feet_yaml_rejections_name_the_key(tmp_path, edit, message):
     data = yaml.safe_load((ROOT / "config" / "feet.yaml").read_text())
