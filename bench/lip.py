@@ -19,7 +19,7 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from watschel_lip.lip import G, modified_placement, plan, walk_primitive
+from watschel_lip.lip import G, modified_placement, next_step, plan, walk_primitive
 
 T_SUP, Z_C, A, B, SX, SY = 0.8, 0.8, 10.0, 1.0, 0.3, 0.2
 
@@ -39,7 +39,7 @@ def closed_form(n, rate):
 def euler(n, rate, substeps):
     """Explicit Euler planner; returns placements (n+1, 2) and the CoM samples (K, 2)."""
     sx, sy = steps(n)
-    s_ext = list(zip(sx, sy)) + [(0.0, 0.0)]
+    s_ext = next_step(np.column_stack([sx, sy]))  # s^(N+1) = 0: the walk stops, as plan() by default
     t_c = math.sqrt(Z_C / G)
     w2 = G / Z_C
     per_phase = int(round(T_SUP * rate))

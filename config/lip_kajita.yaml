@@ -14,6 +14,7 @@
     com: [0.0, 0.0]             # m
     com_velocity: [0.0, 0.0]    # m/s
     foot: [0.0, 0.0]            # m, p^(0) = p*^(0)
+    stop_at_end: true           # the textbook: the last primitive brings the CoM to rest (s^(N+1) = 0)
     frame_id: "lip"
     mapping:
       hip_z: 0.08               # m, Watschel's hip height for z_c

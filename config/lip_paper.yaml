@@ -24,6 +24,10 @@
     com: [0.0, 0.0]             # initial CoM (x, y), unit
     com_velocity: [0.04, -1.33] # initial CoM velocity, unit/s (paper: 0.04, 1.33 with y right)
     foot: [0.0, -0.625]         # p^(0) = p*^(0): initial support (right) foot, unit
+    # true: the last primitive stops the walk (s^(N+1) = 0, Kajita's Fig. 4.25); false: the walk
+    # goes on with the last step repeated (s^(N+1) = s^(N)), which gives the paper's s_y*^(5) = 1.25
+    # (`watschel-lip config/lip_paper.yaml --no-stop-at-end`; docs/lip.md compares both).
+    stop_at_end: true
     frame_id: "lip"             # frame of the published footsteps and CoM path
     # Mapping to Watschel (watschel_lip.mapping, docs/lip.md): hip_z = z_c * length scale.
     mapping:

@@ -148,6 +148,35 @@ def test_sample_matches_closed_form_within_a_phase():
     assert (s.x[i], s.vx[i]) == pytest.approx((x, vx), abs=1e-12)
 
 
+# --- the last step: stop (the textbook) or walk on (issue 11 item 7) ----------------------------
+
+def test_walking_on_after_the_last_step_gives_the_papers_lateral_steps():
+    """The paper's s_y*^(5) = 1.25: with the last step repeated (s^(N+1) = s^(N)) the y motion, on its
+    primitive from the start, stays on it through the fifth step; the textbook's stop pulls the last
+    foot 0.18 inward. Only the last placement and target differ; x is the same (s_x^(5) = 0 already
+    ends the x walk)."""
+    cfg = load_config(ROOT / "config/lip_paper.yaml")
+    assert cfg.stop_at_end is True  # the file keeps the textbook's stop
+    stop, on = cfg.plan(), cfg.with_values(stop_at_end=False).plan()
+    np.testing.assert_allclose(on.modified_steps()[:, 1], 1.25, atol=1e-9)
+    assert stop.modified_steps()[-1, 1] == pytest.approx(1.0729, abs=1e-4)
+    np.testing.assert_array_equal(on.modified[:-1], stop.modified[:-1])
+    np.testing.assert_array_equal(on.modified[:, 0], stop.modified[:, 0])
+    # The stop's last target is the CoM at rest over p^(N); walking on, it is the steady primitive's end.
+    np.testing.assert_array_equal(stop.target_velocity[-1], [0.0, 0.0])
+    np.testing.assert_allclose(on.target_velocity[-1], -on.target_velocity[-2], atol=1e-12)
+    assert not on.stop_at_end and stop.stop_at_end
+
+
+def test_stop_at_end_default_is_the_textbook_stop():
+    default = plan(**KAJITA)
+    np.testing.assert_array_equal(default.modified, plan(**KAJITA, stop_at_end=True).modified)
+    on = plan(**KAJITA, stop_at_end=False)
+    assert np.abs(on.modified[-1] - default.modified[-1]).max() > 0.01
+    # Walking on, the CoM leaves the last phase on the primitive of the last step, (0, 0.2): no stop.
+    assert abs(on.com_velocity[-1, 1]) > 0.1 and abs(default.com_velocity[-1, 0]) < 0.05
+
+
 @pytest.mark.parametrize("kwargs, words", [
     ({"t_sup": 0.0}, "t_sup must be > 0"),
     ({"t_sup": -0.5}, "t_sup must be > 0"),
@@ -164,6 +193,9 @@ def test_sample_matches_closed_form_within_a_phase():
     ({"foot": "here"}, "foot must be a pair"),
     ({"g": 0.0}, "g must be > 0"),
     ({"t_sup": "fast"}, "t_sup must be a number"),
+    ({"stop_at_end": 0}, "stop_at_end must be true or false, got 0"),
+    ({"stop_at_end": "no"}, "stop_at_end must be true or false, got 'no'"),
+    ({"stop_at_end": None}, "stop_at_end must be true or false, got None"),
 ])
 def test_bad_parameters_rejected(kwargs, words):
     args = dict(KAJITA, step_y=[0.2] * 5)

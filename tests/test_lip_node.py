@@ -63,7 +63,11 @@ def _set(node, ex, params):
     assert client.wait_for_service(timeout_sec=10)
     req = SetParameters.Request()
     for name, value in params.items():
-        if isinstance(value, list):
+        if isinstance(value, bool):
+            pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+        elif isinstance(value, str):
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        elif isinstance(value, list):
             pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
         elif isinstance(value, int):
             pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
@@ -130,6 +134,29 @@ def test_lip_node_survives_bad_runtime_values_and_takes_integers(start_node, ros
     assert _get(node, ex, ["t_sup"]) == [1]
 
 
+def test_lip_node_walks_on_after_the_last_step_and_refuses_non_booleans(start_node, ros_node):
+    """stop_at_end:=false at start plans the walk on (s_y* all 1.25); at runtime 1 (an integer) and
+    "no" are refused with the reason while the node keeps its value, true brings the stop back."""
+    node, _, ex = ros_node
+    got = _subscribe(node)
+    proc = start_node("watschel_lip.lip_node", extra=["--params-file", str(PAPER), "-p", "stop_at_end:=false"])
+    assert spin_for(ex, lambda: all(got.values()), 30), proc.output()
+    cfg = load_config(PAPER)
+    walk_on = cfg.with_values(stop_at_end=False).plan()
+    _check_footsteps(got["footsteps"][0], walk_on)
+    np.testing.assert_allclose(walk_on.modified_steps()[:, 1], 1.25, atol=1e-9)
+    n_before = len(got["footsteps"])
+    for bad in (1, "no", 0.0):
+        result = _set(node, ex, {"stop_at_end": bad})[0]
+        assert not result.successful and "'stop_at_end' must be true or false" in result.reason, result.reason
+        assert proc.proc.poll() is None, proc.output()
+    result = _set(node, ex, {"stop_at_end": True})[0]
+    assert result.successful, result.reason
+    assert spin_for(ex, lambda: len(got["footsteps"]) > n_before, 10), proc.output()
+    assert len(got["footsteps"]) == n_before + 1  # the refused values published nothing
+    _check_footsteps(got["footsteps"][-1], cfg.plan())
+
+
 def test_lip_node_reports_unreachable_plan(start_node, ros_node):
     """Kajita's example starts with the CoM over the support foot: Watschel cannot lean that far.
     Footsteps and path are still published, the task sequence is not."""
@@ -149,6 +176,7 @@ def test_lip_node_reports_unreachable_plan(start_node, ros_node):
     ("t_sup:=300.0", "t_sup must be in [0.03193, 3.193] s"),  # issue 12 item 9: overflowed cosh
     ("t_sup:=.nan", "t_sup' must be a finite number, got nan"),
     ("t_sup:=fast", "t_sup' must be a finite number, got 'fast'"),
+    ("stop_at_end:=1", "'stop_at_end' must be true or false, got 1"),
 ])
 def test_lip_node_rejects_bad_start_parameters(start_node, override, words):
     """Without --params-file (config_file's lip_paper.yaml gives the defaults): rcl drops a `-p` whose

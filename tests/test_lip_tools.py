@@ -9,7 +9,7 @@ import pytest
 
 from conftest import ROOT
 from watschel_ik.kinematics import forward
-from watschel_lip import report
+from watschel_lip import paper_table, report
 from watschel_lip.config import LipConfigError, from_parameters, load_config
 from watschel_lip.lip import plan, time_constant, walk_primitive
 from watschel_lip.mapping import MappingError, lean_for_offset, support_sides, to_task_keyframes
@@ -56,6 +56,9 @@ def _write(tmp_path, body):
     (("x_scale: 0.0", "x_scale: -1.0"), "'mapping.x_scale' must be >= 0"),
     (("frame_id: \"lip\"", "frame_id: \"lip\"\n    reported: {step_x_modified: [0.0, 1.0]}"),
      "'reported.step_x_modified' has 2 values for 5 steps"),
+    (("stop_at_end: true", "stop_at_end: 0"), "'stop_at_end' must be true or false, got 0"),
+    (("stop_at_end: true", "stop_at_end: \"no\""), "'stop_at_end' must be true or false, got 'no'"),
+    (("stop_at_end: true", "stop_at_end: 1.0"), "'stop_at_end' must be true or false, got 1.0"),
     (("g: 9.81", "gravity: 9.81"), r"unknown parameter\(s\) \['gravity'\]"),
     (("    t_sup: 0.8", "    # t_sup"), r"missing parameter\(s\) \['t_sup'\]"),
 ])
@@ -117,6 +120,46 @@ def test_cli_json_and_plot(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20000
 
 
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "watschel_lip.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=60, cwd=cwd)
+
+
+def test_cli_walk_on_after_the_last_step_round_trips_through_json(tmp_path):
+    """--no-stop-at-end plans what stop_at_end = False plans; the JSON says which; the file's key and
+    --stop-at-end give the textbook's stop back."""
+    r = _cli(PAPER, "--json", "--no-stop-at-end")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    on = load_config(PAPER).with_values(stop_at_end=False).plan()
+    assert data["stop_at_end"] is False
+    np.testing.assert_array_equal(data["modified"], on.modified.tolist())
+    np.testing.assert_allclose(np.array(data["modified_steps"])[:, 1], 1.25, atol=1e-9)
+    f = _write(tmp_path, PAPER.read_text().replace("stop_at_end: true", "stop_at_end: false", 1))
+    from_file = json.loads(_cli(f, "--json").stdout)
+    assert from_file["stop_at_end"] is False and from_file["modified"] == data["modified"]
+    forced = json.loads(_cli(f, "--json", "--stop-at-end").stdout)
+    assert forced["stop_at_end"] is True
+    np.testing.assert_array_equal(forced["modified"], load_config(PAPER).plan().modified.tolist())
+    assert "last step: walk on (s^(N+1) = s^(N))" in _cli(f).stdout
+    assert "last step: stop (s^(N+1) = 0)" in _cli(PAPER).stdout
+
+
+def test_cli_fit_prints_the_residuals_against_the_paper():
+    r = _cli(PAPER, "--fit", "--no-stop-at-end")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert "(last step: walk on)" in lines[0]
+    row = next(line for line in lines if line.strip().startswith("the file's T_sup"))
+    values = [float(v) for v in row.split()[3:]]
+    cfg = load_config(PAPER)
+    assert values[:2] == [round(cfg.t_sup, 4), 1.0]
+    assert values[4:] == pytest.approx([-0.002, 0.061, -0.020, 0.069, -0.057, 0.0, -0.02, -0.01, 0.0, 0.0],
+                                       abs=6e-4)
+    assert any(line.strip().startswith("no phase on p^(0)") for line in lines)
+    assert any(line.strip().startswith("free (x0, ẋ0), T_sup, a/b") for line in lines)
+
+
 def test_cli_default_plot_name_and_keyframes(tmp_path):
     r = subprocess.run([sys.executable, "-m", "watschel_lip.cli", str(PAPER), "--plot", "--keyframes"],
                        capture_output=True, text=True, timeout=60, cwd=tmp_path)
@@ -132,6 +175,9 @@ def test_cli_default_plot_name_and_keyframes(tmp_path):
     # issue 12 item 10: a traceback before
     ([str(PAPER), "--plot", "/proc/x.png"], 2, "argument --plot: cannot write '/proc/x.png'"),
     (["--bogus", str(PAPER)], 2, "watschel-lip: error: unrecognized arguments: --bogus"),
+    ([str(PAPER), "--stop-at-end=maybe"], 2, "argument --stop-at-end/--no-stop-at-end: ignored explicit"),
+    ([str(KAJITA), "--fit"], 2, "no reported modified steps to compare (reported.step_x_modified"),
+    ([str(PAPER), "--fit", "--json"], 2, "argument --fit: not allowed with --json, --plot or --keyframes"),
 ])
 def test_cli_errors(args, code, words):
     r = subprocess.run([sys.executable, "-m", "watschel_lip.cli", *args], capture_output=True,
@@ -226,3 +272,45 @@ def test_reported_placements_rebuild_placements_from_steps():
     np.testing.assert_allclose(reported_placements(res, ms[:, 0], ms[:, 1]), res.modified, atol=1e-12)
     paper = reported_placements(res, [0.0, 0.242, 0.265, 0.25, -0.02], [1.25, 1.27, 1.26, 1.25, 1.25])
     np.testing.assert_allclose(paper[-1], [0.737, -0.625 + 1.25 - 1.27 + 1.26 - 1.25 + 1.25])
+
+
+# --- the paper's table (watschel_lip.paper_table; issue 11 item 7) -----------------------------
+
+@pytest.mark.parametrize("path, stop, ratio", [(PAPER, True, 1.0), (PAPER, False, 1.0), (PAPER, False, 20.0),
+                                               (KAJITA, True, 10.0), (KAJITA, False, 0.1)])
+def test_textbook_variant_is_lip_plan(path, stop, ratio):
+    """The variant planner, with the textbook's reading, plans exactly what lip.plan plans."""
+    cfg = load_config(path).with_values(stop_at_end=stop)
+    steps = paper_table.variant_steps(cfg, paper_table.TEXTBOOK, cfg.t_sup, [ratio])[0]
+    expected = cfg.with_values(a=ratio, b=1.0).plan().modified_steps()
+    np.testing.assert_allclose(steps, expected, rtol=0, atol=1e-12)
+
+
+def test_euler_variant_converges_to_the_closed_form():
+    cfg = load_config(PAPER)
+    fine = paper_table.Variant("fine Euler", euler_substeps=20000)
+    steps = paper_table.variant_steps(cfg, fine, cfg.t_sup, [1.0])[0]
+    np.testing.assert_allclose(steps, cfg.plan().modified_steps(), atol=2e-3)
+
+
+def test_the_papers_table_against_the_textbook_and_its_readings():
+    """docs/lip.md's numbers: y wants T_sup = 0.53 s (its 1.27, 1.26 stay off by 0.02, 0.01); no reading
+    of Fig. 4.25 with the stated a = b = 1 brings the x column within 0.01 RMS, and no initial x state
+    brings the textbook within 0.005, ten times the paper's rounding of 0.242 and 0.265."""
+    cfg = load_config(PAPER).with_values(stop_at_end=False)
+    y = paper_table.fit(cfg, column="y")
+    assert y.t_sup == pytest.approx(0.530, abs=0.002)
+    np.testing.assert_allclose(y.residual[:, 1], [0.004, -0.019, -0.010, 0.0, 0.0], atol=1e-3)
+    x = paper_table.fit(cfg, column="x")
+    assert x.t_sup == pytest.approx(0.626, abs=0.002) and x.rms[0] == pytest.approx(0.0361, abs=1e-4)
+    best = {v.name: paper_table.fit(cfg, v, column="x") for v in paper_table.VARIANTS}
+    assert min(best, key=lambda n: best[n].rms[0]) == "no phase on p^(0)"
+    assert best["no phase on p^(0)"].rms[0] == pytest.approx(0.0113, abs=1e-4)
+    assert best["no phase on p^(0)"].t_sup == pytest.approx(1.149, abs=0.002)
+    assert all(f.rms[0] > 0.01 for f in best.values())
+    bound, state = paper_table.initial_state_fit(cfg)
+    assert 0.005 < bound.rms[0] < 0.0053
+    with pytest.raises(ValueError, match="no reported modified steps"):
+        paper_table.fit(load_config(KAJITA))
+    with pytest.raises(ValueError, match="column must be one of x, y, xy"):
+        paper_table.fit(cfg, column="z")

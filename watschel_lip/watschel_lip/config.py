@@ -36,6 +36,7 @@ class LipConfig:
     com_velocity: tuple = (0.0, 0.0)
     foot: tuple = (0.0, 0.0)
     frame_id: str = "lip"
+    stop_at_end: bool = True        # False: the walk continues with the last step repeated (eq. L4)
     hip_z: float = 0.08             # m, mapping.hip_z
     keyframes_per_phase: int = 2    # mapping.keyframes_per_phase
     time_scale: float = 0.0         # mapping.time_scale, 0 = sqrt(hip_z / z_c)
@@ -48,7 +49,7 @@ class LipConfig:
         try:
             return lip.plan(self.step_x, self.step_y, self.t_sup, self.z_c, a=self.a, b=self.b,
                             com=self.com, com_velocity=self.com_velocity, foot=self.foot,
-                            g=self.g)
+                            g=self.g, stop_at_end=self.stop_at_end)
         except ValueError as e:
             raise LipConfigError(f"{self.source or 'parameters'}: {e}") from None
 
@@ -80,6 +81,7 @@ PARAMETERS = {
     "com_velocity": ("pair", "com_velocity"),
     "foot": ("pair", "foot"),
     "frame_id": ("str", "frame_id"),
+    "stop_at_end": ("bool", "stop_at_end"),
     "mapping.hip_z": ("float", "hip_z"),
     "mapping.keyframes_per_phase": ("int", "keyframes_per_phase"),
     "mapping.time_scale": ("float", "time_scale"),
@@ -107,6 +109,10 @@ def _convert(path, name, kind, value):
     where = f"{path}: '{name}'"
     if kind in ("float", "int"):
         return number(value, where, integer=kind == "int", error=LipConfigError)
+    if kind == "bool":
+        if not isinstance(value, bool):  # YAML/ROS true, false; not 0, 1 or "no"
+            raise LipConfigError(f"{where} must be true or false, got {value!r}")
+        return value
     if kind == "str":
         if not isinstance(value, str) or not value:
             raise LipConfigError(f"{where} must be a non-empty string, got {value!r}")
@@ -120,8 +126,6 @@ def _convert(path, name, kind, value):
         items.append(number(v, f"{where}[{i}]", error=LipConfigError))
     if kind == "pair" and len(items) != 2:
         raise LipConfigError(f"{where} must be a pair [x, y], got {len(items)} values")
-    if kind == "optional_list" and value is None:
-        return ()
     if kind == "float_list" and not items:
         raise LipConfigError(f"{where} must hold at least one step")
     return tuple(items)

@@ -74,7 +74,8 @@ def lip_state(t, x_i, v_i, p, t_c):
 
 
 def walk_primitive(s_next, n, t_sup, t_c):
-    """Walk primitive of step n from the next target step s^(n+1) = (s_x, s_y).
+    """Walk primitive of step n from the next target step s^(n+1) = (s_x, s_y) (for n = N:
+    :func:`next_step`).
 
     x̄ = s_x/2, ȳ = (-1)^n s_y/2; v̄x = (C+1)/(T_c S) x̄, v̄y = (C-1)/(T_c S) ȳ
     (docs/lip.md eq. L4). Returns (x̄, ȳ), (v̄x, v̄y).
@@ -85,6 +86,14 @@ def walk_primitive(s_next, n, t_sup, t_c):
     y_bar = (-1) ** n * s_next[1] / 2.0
     return (np.array([x_bar, y_bar]),
             np.array([(c + 1.0) / (t_c * s) * x_bar, (c - 1.0) / (t_c * s) * y_bar]))
+
+
+def next_step(steps, stop_at_end=True):
+    """The target steps s^(1..N+1) (N+1, 2): s^(N+1) = 0 when the walk stops at the last step
+    (Kajita's Fig. 4.25: the last primitive brings the CoM to rest over p^(N)), else s^(N+1) = s^(N):
+    the walk goes on with the last step repeated (docs/lip.md eq. L4)."""
+    last = np.zeros((1, 2)) if stop_at_end else steps[-1:]
+    return np.vstack([steps, last])
 
 
 def modified_placement(x_d, v_d, x_i, v_i, t_sup, t_c, a, b):
@@ -124,7 +133,8 @@ class LipPlan:
     ``switch_times[n] = n T_sup``; ``com[k]``/``com_velocity[k]`` are the CoM state at
     ``switch_times[k]`` for k = 0..N+1 (the last one ends the final phase on p*^(N)).
     ``target[n-1]``/``target_velocity[n-1]`` are the target state x_d, ẋ_d (eq. L5) the
-    placement p*^(n) aims at for the end of phase n.
+    placement p*^(n) aims at for the end of phase n. ``stop_at_end``: whether the last primitive
+    stops the walk (s^(N+1) = 0) or continues it with the last step repeated (s^(N+1) = s^(N)).
     """
 
     t_sup: float
@@ -140,6 +150,7 @@ class LipPlan:
     switch_times: np.ndarray    # (N+2,)
     com: np.ndarray             # (N+2, 2)
     com_velocity: np.ndarray    # (N+2, 2)
+    stop_at_end: bool = True
     t_c: float = field(init=False)
 
     def __post_init__(self):
@@ -183,14 +194,16 @@ class LipPlan:
 
 
 def plan(step_x, step_y, t_sup, z_c, a=10.0, b=1.0, com=(0.0, 0.0), com_velocity=(0.0, 0.0),
-         foot=(0.0, 0.0), g=G):
+         foot=(0.0, 0.0), g=G, stop_at_end=True):
     """Kajita's walking pattern generation with modified foot placement (Fig. 4.25).
 
     step_x, step_y: target steps s^(1..N) (m); a scalar step_y (or step_x) is used for
     every step. t_sup: support time T_sup (s); z_c: CoM height (m); a, b: weights of the
     position and velocity error; com, com_velocity: initial CoM state; foot: the initial
-    support point p^(0) = p*^(0). Returns a :class:`LipPlan`. ValueError naming the parameter and
-    its accepted range (RATIO_RANGE, LENGTH_MAX, ...: docs/lip.md) for values outside them.
+    support point p^(0) = p*^(0). stop_at_end: True (the textbook) plans the last primitive as a
+    stop, s^(N+1) = 0; False continues the walk with the last step repeated, s^(N+1) = s^(N).
+    Returns a :class:`LipPlan`. ValueError naming the parameter and its accepted range
+    (RATIO_RANGE, LENGTH_MAX, ...: docs/lip.md) for values outside them.
     """
     t_sup = _finite_scalar("t_sup", t_sup, positive=True)
     t_c = time_constant(z_c, g)
@@ -203,11 +216,13 @@ def plan(step_x, step_y, t_sup, z_c, a=10.0, b=1.0, com=(0.0, 0.0), com_velocity
     com = _finite_pair("com", com)
     com_velocity = _finite_pair("com_velocity", com_velocity)
     foot = _finite_pair("foot", foot)
+    if not isinstance(stop_at_end, (bool, np.bool_)):
+        raise ValueError(f"stop_at_end must be true or false, got {stop_at_end!r}")
     _check_ranges(t_sup, z_c, g, t_c, steps, com, com_velocity, foot)
     w = max(a, b)  # p* depends on a/b only (eq. L6): weights scaled to <= 1 cannot overflow D
 
     n_steps = len(steps)
-    s_ext = np.vstack([steps, np.zeros((1, 2))])  # s^(N+1) = 0
+    s_ext = next_step(steps, bool(stop_at_end))  # s^(N+1): 0 (stop) or s^(N) (continue)
     reference = np.empty((n_steps + 1, 2))
     modified = np.empty((n_steps + 1, 2))
     target = np.empty((n_steps, 2))
@@ -231,7 +246,7 @@ def plan(step_x, step_y, t_sup, z_c, a=10.0, b=1.0, com=(0.0, 0.0), com_velocity
     result = LipPlan(t_sup=t_sup, z_c=z_c, g=g, a=a, b=b, steps=steps, reference=reference,
                      modified=modified, target=target, target_velocity=target_velocity,
                      switch_times=np.arange(n_steps + 2) * t_sup, com=com_path,
-                     com_velocity=vel_path)
+                     com_velocity=vel_path, stop_at_end=bool(stop_at_end))
     _check_divergence(result)
     return result
 

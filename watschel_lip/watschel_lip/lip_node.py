@@ -7,10 +7,10 @@ Topics (all in the plan's frame `frame_id` and units; the task sequence in Watsc
   task_keyframe_sequence  trajectory_msgs/JointTrajectory, joint_names [hip_z, alpha,
                           stepp_diff_1, stepp_diff_2] (m, rad, m, m), time_from_start = keyframe time
 Parameters: those of config/lip_*.yaml (t_sup, z_c, g, a, b, step_x, step_y, com, com_velocity,
-foot, frame_id, mapping.hip_z, mapping.keyframes_per_phase, mapping.time_scale, mapping.x_scale),
-read with --params-file; `config_file` names the file whose values are the defaults (default:
+foot, frame_id, stop_at_end, mapping.hip_z, mapping.keyframes_per_phase, mapping.time_scale,
+mapping.x_scale), read with --params-file; `config_file` names the file whose values are the defaults (default:
 lip_paper.yaml beside watschel.yaml). Integer literals are accepted where a number is meant
-(`t_sup:=1`); a value outside its range (docs/lip.md, "Accepted ranges") at start is one line and
+(`t_sup:=1`), `stop_at_end` takes only true or false; a value outside its range (docs/lip.md, "Accepted ranges") at start is one line and
 exit status 2. A parameter change is validated (an invalid plan is refused with the reason, the
 node keeps its old values) and everything is republished. A plan Watschel cannot reach is logged
 with the keyframe and reason; its footsteps and path are still published, the sequence is not.

@@ -18,7 +18,8 @@ def format_table(plan: LipPlan, header: str = "", reported=None) -> str:
     if header:
         lines.append(header)
     lines.append(f"T_sup = {plan.t_sup:.6g} s, z_c = {plan.z_c:g}, T_c = {plan.t_c:.4f} s, "
-                 f"g = {plan.g:g}, a = {plan.a:g}, b = {plan.b:g}")
+                 f"g = {plan.g:g}, a = {plan.a:g}, b = {plan.b:g}, last step: "
+                 + ("stop (s^(N+1) = 0)" if plan.stop_at_end else "walk on (s^(N+1) = s^(N))"))
     lines.append(f"{'n':<11}" + "".join(f"{n:9d}" for n in range(n_steps + 1)))
     lines.append(_row("s_x", [None] + list(plan.steps[:, 0])))
     lines.append(_row("s_y", [None] + list(plan.steps[:, 1])))
@@ -51,7 +52,7 @@ def plan_json(plan: LipPlan, reported=((), ())) -> dict:
     return {
         "reported_modified_steps": {"x": list(reported[0]), "y": list(reported[1])},
         "t_sup": plan.t_sup, "z_c": plan.z_c, "g": plan.g, "a": plan.a, "b": plan.b,
-        "t_c": plan.t_c,
+        "t_c": plan.t_c, "stop_at_end": plan.stop_at_end,
         "steps": plan.steps.tolist(),
         "modified_steps": plan.modified_steps().tolist(),
         "reference": plan.reference.tolist(),
