@@ -196,7 +196,7 @@ def _values(values) -> str:
 
 def _fit_line(label: str, f: Fit) -> str:
     rx, ry = f.rms
-    return (f"  {label:<38} {f.t_sup:7.4f} {f.ratio:7.3g} {rx:7.4f} {ry:7.4f}   "
+    return (f"  {label:<48} {f.t_sup:7.4f} {f.ratio:7.3g} {rx:7.4f} {ry:7.4f}   "
             f"{_values(f.residual[:, 0])}   {_values(f.residual[:, 1])}")
 
 
@@ -205,7 +205,7 @@ def report(cfg: LipConfig, variants=VARIANTS) -> str:
     and free), every variant's best fit of the x column, and the free-initial-state bound."""
     rep = reported(cfg)
     t_sups, ratios = default_grid(cfg)
-    head = (f"{'':40} {'T_sup':>7} {'a/b':>7} {'rms x':>7} {'rms y':>7}   "
+    head = (f"{'':50} {'T_sup':>7} {'a/b':>7} {'rms x':>7} {'rms y':>7}   "
             f"{'s_x* - paper, n = 1..' + str(len(rep)):<{8 * len(rep)}}   s_y* - paper")
     at_file = Fit("file", cfg.t_sup, cfg.a / cfg.b if cfg.b else np.inf,
                   cfg.plan().modified_steps(), cfg.plan().modified_steps() - rep)
