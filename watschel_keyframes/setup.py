@@ -10,11 +10,11 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml", "watschel_core", "watschel_ik"],
+    install_requires=["setuptools", "numpy", "pyyaml", "ruamel.yaml", "watschel_core", "watschel_ik"],
     zip_safe=True,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",
-    description="Watschel keyframe sequences: the joint-space contract, gait files and the keyframe_publisher node.",
+    description="Watschel keyframe sequences: gait files (timing, the one round-trip writer) and the keyframe_publisher node.",
     license="MIT",
     extras_require={"test": ["pytest"]},
     entry_points={
