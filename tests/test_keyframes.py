@@ -1,13 +1,16 @@
 """The keyframe-sequence contract: validation, sample(t) semantics, messages, gait files."""
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from conftest import ROOT
 from watschel_core.names import JOINT_NAMES
 from watschel_core.sequence import KeyframeSequence, SequenceError
 from watschel_ik.kinematics import forward
 from watschel_keyframes import GaitError, load_gait
+from watschel_keyframes.gaitfile import set_profile, write_gait
 
 Q0 = [-0.3, 0.3, -0.3, 0.3]
 Q1 = [-0.1, 0.5, -0.5, 0.1]
@@ -128,8 +131,8 @@ profiles:
     ("hip_z: 0.083, alpha: 0.2", "hip_z: .nan, alpha: 0.2", r"'keyframes.b.hip_z' must be a finite number"),
     ("alpha: 0.2, stepp_diff_1", "alpha: 0.2, hipz: 1, stepp_diff_1", r"'keyframes.b' has unknown key\(s\) \['hipz'\]"),
     ("cycle: [b, a]", "cycle: [b, c]", r"'sequence.cycle' names unknown keyframe 'c'"),
-    ("cycles: 2", "cycles: -1", r"'sequence.cycles' must be an integer >= 0"),
-    ("b: 0.2}", "b: 0}", r"'profiles.real.durations.b' must be a duration > 0 s"),
+    ("cycles: 2", "cycles: -1", r"'sequence.cycles' must be >= 0, got -1"),
+    ("b: 0.2}", "b: 0}", r"'profiles.real.durations.b' must be > 0, got 0"),
     ("b: 0.2}", "x: 0.2}", r"'profiles.real.durations' names unknown keyframe 'x'"),
     ("keyframes:", "keyframes: []\nold:", r"'keyframes' must be a non-empty mapping"),
     ("{start: [a]", "{start: [a", "invalid YAML"),
@@ -154,3 +157,94 @@ def test_gait_unreachable_keyframe_named(tmp_path):
         gait.task_sequence("sim")
     with pytest.raises(GaitError, match="cannot read"):
         load_gait(tmp_path / "nope.yaml")
+
+
+# ---------------------------------------------------------------------- gait timing (Gait methods)
+def test_gait_timing_methods():
+    gait = load_gait("paper")
+    real = gait.profiles["real"]
+    assert gait.cycle_duration("real") == pytest.approx(0.8) and gait.start_duration("real") == pytest.approx(0.7)
+    np.testing.assert_allclose(gait.times("real", 1), np.cumsum([real[n] for n in gait.order(1)]))
+    assert gait.times("real").shape == (gait.count(),)
+    assert gait.duration("real", 3) == pytest.approx(gait.times("real", 3)[-1]) == pytest.approx(0.7 + 3 * 0.8 + 0.3)
+    assert gait.duration("real", 3, end=False) == pytest.approx(0.7 + 3 * 0.8) and gait.end_duration("real") == 0.3
+    # cycles to cover 5 s after the start: ceil((5 - 0.7) / 0.8) = 6; the start alone covers 0.5 s
+    assert gait.cycles_for(5.0, "real") == 6 and gait.cycles_for(0.5, "real") == 0
+    assert gait.order(2, end=False) == gait.order(2)[:-len(gait.end)]
+    fast = gait.with_profile("fast", {k: v / 2 for k, v in real.items()})
+    assert fast.cycle_duration("fast") == pytest.approx(0.4) and "fast" not in gait.profiles  # a copy
+    with pytest.raises(GaitError, match=r"'profiles.bad.durations.lean_left' must be > 0"):
+        gait.with_profile("bad", dict(real, lean_left=0.0))
+    with pytest.raises(GaitError, match="no timing profile 'fast'"):
+        gait.times("fast")
+    with pytest.raises(GaitError, match="duration must be a finite number, got nan"):
+        gait.cycles_for(float("nan"), "real")
+
+
+def test_sizes_are_checked_before_anything_is_built(geometry):
+    """issue 12.8: cycles: 1000000000 once ended in MemoryError; now one GaitError, at once."""
+    import time
+
+    gait = load_gait("paper")
+    t = time.perf_counter()
+    with pytest.raises(GaitError, match=rf"1000000000 cycles play 4000000004 keyframes, more than {geometry.max_keyframes}"):
+        gait.joint_sequence("real", cycles=10**9)
+    with pytest.raises(GaitError, match="more than 1000000"):
+        gait.order(10**9)
+    with pytest.raises(GaitError, match="more than"):
+        gait.task_sequence("real", cycles=10**7)
+    assert time.perf_counter() - t < 1.0
+    # the gait file's own count is checked the same way
+    big = dataclasses.replace(gait, cycles=10**9)
+    with pytest.raises(GaitError, match="more than"):
+        big.joint_sequence("real")
+
+
+# ---------------------------------------------------------------------- the gait-file writer
+def test_set_profile_changes_only_that_profile(tmp_path):
+    src = ROOT / "config" / "gaits" / "paper.yaml"
+    path = tmp_path / "paper.yaml"
+    path.write_text(src.read_text() + "custom_key: {kept: true}  # a key load_gait does not know\n")
+    before = path.read_text().splitlines(keepends=True)
+    durations = dict(load_gait(path).profiles["sim"], lean_left=0.2)
+    set_profile(path, "sim", durations)
+    after = path.read_text().splitlines(keepends=True)
+    changed = [(a, b) for a, b in zip(before, after) if a != b]
+    assert len(after) == len(before) and changed == [("      lean_left: 0.116\n", "      lean_left: 0.2\n")]
+    # a new profile, with a note and a tuning record, is appended under profiles; the rest is kept
+    set_profile(path, "quick", durations, note="a test", tuning={"score_m": 0.0123456789, "bounds": [0.02, 0.5]})
+    g = load_gait(path)
+    assert g.profiles["quick"] == pytest.approx(durations) and g.raw["profiles"]["quick"]["note"] == "a test"
+    assert g.raw["profiles"]["quick"]["tuning"] == {"score_m": 0.012346, "bounds": [0.02, 0.5]}
+    assert g.raw["custom_key"] == {"kept": True}
+    text = path.read_text()
+    assert text.startswith("".join(before[:20])) and "  stand_up:          {hip_z: 0.083" in text  # aligned still
+    assert "# a key load_gait does not know" in text
+
+
+def test_a_refused_write_leaves_the_file_byte_identical(tmp_path):
+    path = tmp_path / "g.yaml"
+    path.write_text(GOOD)
+    for durations, match in (({"a": 0.3, "b": 0.0}, r"'profiles.real.durations.b' must be > 0"),
+                             ({"a": 0.3, "b": 0.2, "zz": 1.0}, "names unknown keyframe 'zz'")):
+        with pytest.raises(GaitError, match=rf"not saved, {path} unchanged: .*{match}"):
+            set_profile(path, "real", durations)
+        assert path.read_text() == GOOD
+    # valid YAML, valid gait, but a keyframe out of reach: joint_sequence refuses it
+    with pytest.raises(GaitError, match="not saved.*keyframe 'a' is unreachable"):
+        write_gait(path, "g", {"a": [0.2, 0, 0, 0], "b": [0.083, 0.2, 0, 0]},
+                   {"start": ["a"], "cycle": ["b"], "end": [], "cycles": 1}, {"real": {"durations": {"a": 0.3, "b": 0.2}}})
+    assert path.read_text() == GOOD
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.yaml"]  # no temporary file left
+
+
+def test_write_gait_writes_a_new_loadable_file(tmp_path):
+    src = load_gait("paper")
+    path = write_gait(tmp_path / "new.yaml", "new", src.keyframes,
+                      {"start": list(src.start), "cycle": list(src.cycle), "end": list(src.end), "cycles": 2},
+                      {"real": {"note": "the robot's", "durations": src.profiles["real"]}},
+                      header="new: a copy of paper.yaml\nsecond line")
+    g = load_gait(path)
+    assert g.name == "new" and g.order() == src.order(2) and g.profiles["real"] == src.profiles["real"]
+    assert all(np.array_equal(g.keyframes[k], src.keyframes[k]) for k in src.keyframes)
+    assert path.read_text().startswith("# new: a copy of paper.yaml\n# second line\nname: new\n")

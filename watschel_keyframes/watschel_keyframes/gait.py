@@ -1,17 +1,26 @@
-"""Gait files (config/gaits/*.yaml): keyframes in IK variables, timing profiles, cycle structure."""
+"""Gait files (config/gaits/*.yaml): keyframes in IK variables, timing profiles, cycle structure.
+
+A gait plays its `start` keyframes once, its `cycle` `cycles` times, its `end` once. A timing
+profile gives, per keyframe, the segment duration (s) to move into it from the previous one; the
+time at which keyframe k is reached is the cumulative sum of the durations up to k (`Gait.times`).
+Every timing computation (times, cycle and start durations, cycles for a duration) lives here.
+"""
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from watschel_core.config import ConfigError, Geometry, ServoCalibration, config_dir, load_geometry, read_yaml
 from watschel_core.names import POSE_NAMES
+from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
 from watschel_ik.kinematics import UnreachableError, inverse
+
+MAX_ORDER = 1_000_000  # keyframes one playback order may list: refuses absurd cycle counts before a list is built
 
 
 class GaitError(ConfigError):
@@ -30,22 +39,93 @@ class Gait:
     source: str = ""
     raw: dict = field(default_factory=dict, repr=False)
 
-    def order(self, cycles: int | None = None) -> list[str]:
-        """Keyframe names in playback order: start, cycle x cycles, end."""
+    # ------------------------------------------------------------------ structure
+    def count(self, cycles: int | None = None, end: bool = True) -> int:
+        """Keyframes played with `cycles` cycles (default: the file's), without building the list."""
+        n = self._cycles(cycles)
+        return len(self.start) + len(self.cycle) * n + (len(self.end) if end else 0)
+
+    def order(self, cycles: int | None = None, end: bool = True, limit: int = MAX_ORDER) -> list[str]:
+        """Keyframe names in playback order: start, cycle x cycles, end (unless end=False).
+
+        GaitError, before anything is built, if that is more than `limit` keyframes.
+        """
+        n = self._cycles(cycles)
+        count = self.count(n, end)
+        if count > limit:
+            raise GaitError(f"{self.source or self.name}: {n} cycles play {count} keyframes, more than {limit}")
+        return list(self.start) + list(self.cycle) * n + (list(self.end) if end else [])
+
+    def _cycles(self, cycles) -> int:
         n = self.cycles if cycles is None else cycles
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise GaitError(f"cycles must be an integer >= 0, got {n!r}")
-        return list(self.start) + list(self.cycle) * int(n) + list(self.end)
+        return int(n)
 
-    def task_sequence(self, profile: str, cycles: int | None = None) -> tuple[np.ndarray, np.ndarray, list[str]]:
-        """(times (N,) s, poses (N, 4) in IK variables, keyframe names) for a timing profile."""
+    # ------------------------------------------------------------------ timing
+    def durations(self, profile: str) -> dict:
+        """{keyframe name: segment duration s} of a timing profile; GaitError naming the profiles there are."""
         if profile not in self.profiles:
-            raise GaitError(f"{self.source}: no timing profile '{profile}'; have {sorted(self.profiles)}")
-        names = self.order(cycles)
-        durations = self.profiles[profile]
-        times = np.cumsum([durations[n] for n in names])
+            raise GaitError(f"{self.source or self.name}: no timing profile '{profile}'; have {sorted(self.profiles)}")
+        return self.profiles[profile]
+
+    def times(self, profile: str, cycles: int | None = None, names=None) -> np.ndarray:
+        """Keyframe times (s) of `names` (default: the playback order with `cycles`) played from t = 0:
+        the cumulative sum of their segment durations."""
+        d = self.durations(profile)
+        names = self.order(cycles) if names is None else names
+        return np.cumsum([d[n] for n in names])
+
+    def cycle_duration(self, profile: str) -> float:
+        """Seconds one cycle takes."""
+        d = self.durations(profile)
+        return float(sum(d[n] for n in self.cycle))
+
+    def start_duration(self, profile: str) -> float:
+        """Seconds the start keyframes take."""
+        d = self.durations(profile)
+        return float(sum(d[n] for n in self.start))
+
+    def end_duration(self, profile: str) -> float:
+        """Seconds the end keyframes take."""
+        d = self.durations(profile)
+        return float(sum(d[n] for n in self.end))
+
+    def duration(self, profile: str, cycles: int | None = None, end: bool = True) -> float:
+        """Seconds the playback order with `cycles` takes, computed without building it."""
+        n = self._cycles(cycles)
+        return (self.start_duration(profile) + n * self.cycle_duration(profile)
+                + (self.end_duration(profile) if end else 0.0))
+
+    def cycles_for(self, duration: float, profile: str) -> int:
+        """Cycles needed so that the start and the cycles cover `duration` s (0 if the start alone does)."""
+        duration = number(duration, "duration", low=0, error=GaitError)
+        c = self.cycle_duration(profile)
+        if not c > 0:
+            raise GaitError(f"{self.source or self.name}: profile '{profile}' has an empty cycle")
+        return max(0, int(math.ceil((duration - self.start_duration(profile)) / c - 1e-9)))
+
+    def with_profile(self, name: str, durations: dict) -> "Gait":
+        """A copy of this gait with timing profile `name` set to `durations` (checked like a gait file's)."""
+        profiles = dict(self.profiles)
+        profiles[str(name)] = _durations(durations, self.source or self.name, f"profiles.{name}.durations",
+                                         self.keyframes, self._used())
+        return replace(self, profiles=profiles)
+
+    def _used(self) -> set:
+        return set(self.start + self.cycle + self.end)
+
+    # ------------------------------------------------------------------ sequences
+    def task_sequence(self, profile: str, cycles: int | None = None,
+                      geometry: Geometry | None = None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """(times (N,) s, poses (N, 4) in IK variables, keyframe names) for a timing profile.
+
+        One sequence: at most `geometry.max_keyframes` keyframes (the firmware's capacity), checked first.
+        """
+        self.durations(profile)
+        names = self.order(cycles, limit=(geometry or load_geometry()).max_keyframes)
         poses = np.array([self.keyframes[n] for n in names]).reshape(len(names), 4)
-        return times, poses, names
+        return self.times(profile, names=names), poses, names
 
     def joint_poses(self, geometry: Geometry | None = None, method: str = "grid",
                     servos: ServoCalibration | None = None) -> dict:
@@ -64,7 +144,7 @@ class Gait:
                        method: str = "grid", servos: ServoCalibration | None = None) -> KeyframeSequence:
         """The joint-space KeyframeSequence of this gait for a timing profile (validated)."""
         g = geometry or load_geometry()
-        times, _, names = self.task_sequence(profile, cycles)
+        times, _, names = self.task_sequence(profile, cycles, g)
         q = self.joint_poses(g, method, servos)
         seq = KeyframeSequence(times, np.array([q[n] for n in names]), names=names)
         return seq.validate(g)
@@ -78,6 +158,7 @@ def gait_path(name_or_path: str | os.PathLike) -> Path:
     return config_dir() / "gaits" / f"{p}.yaml"
 
 
+# ---------------------------------------------------------------------- loading
 def _names(data, key, path, keyframes):
     value = data.get(key, [])
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
@@ -88,14 +169,7 @@ def _names(data, key, path, keyframes):
     return tuple(value)
 
 
-def load_gait(path: str | os.PathLike) -> Gait:
-    """Load and validate a gait file; GaitError names the file, key and reason."""
-    path = gait_path(path)
-    try:
-        data = read_yaml(path)
-    except ConfigError as e:
-        raise GaitError(str(e)) from None
-    kfs = data.get("keyframes")
+def _keyframes(kfs, path) -> dict:
     if not isinstance(kfs, dict) or not kfs:
         raise GaitError(f"{path}: 'keyframes' must be a non-empty mapping of name -> IK variables")
     keyframes = {}
@@ -105,38 +179,46 @@ def load_gait(path: str | os.PathLike) -> Gait:
         extra = set(values) - set(POSE_NAMES)
         if extra:
             raise GaitError(f"{path}: 'keyframes.{name}' has unknown key(s) {sorted(extra)}; expected {list(POSE_NAMES)}")
-        row = []
-        for var in POSE_NAMES:
-            v = values.get(var)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise GaitError(f"{path}: 'keyframes.{name}.{var}' must be a finite number, got {v!r}")
-            row.append(float(v))
-        keyframes[str(name)] = np.array(row)
+        keyframes[str(name)] = np.array([number(values.get(var), f"{path}: 'keyframes.{name}.{var}'", error=GaitError)
+                                         for var in POSE_NAMES])
+    return keyframes
+
+
+def _durations(durs, path, key: str, keyframes, used) -> dict:
+    """{keyframe: seconds} of `key` checked: known keyframes, a finite duration > 0 s for every played one."""
+    if not isinstance(durs, dict):
+        raise GaitError(f"{path}: '{key}' must map keyframe names to seconds")
+    for k in durs:
+        if k not in keyframes:
+            raise GaitError(f"{path}: '{key}' names unknown keyframe '{k}'")
+    for k in sorted(used):
+        number(durs.get(k), f"{path}: '{key}.{k}'", low=0, low_open=True, error=GaitError)
+    return {str(k): number(v, f"{path}: '{key}.{k}'", error=GaitError) for k, v in durs.items()}
+
+
+def _profiles(profs, path, keyframes, used) -> dict:
+    if not isinstance(profs, dict) or not profs:
+        raise GaitError(f"{path}: 'profiles' must map profile names to segment durations")
+    return {str(p): _durations(prof.get("durations") if isinstance(prof, dict) else None,
+                               path, f"profiles.{p}.durations", keyframes, used)
+            for p, prof in profs.items()}
+
+
+def load_gait(path: str | os.PathLike) -> Gait:
+    """Load and validate a gait file; GaitError names the file, key and reason."""
+    path = gait_path(path)
+    try:
+        data = read_yaml(path)
+    except ConfigError as e:
+        raise GaitError(str(e)) from None
+    keyframes = _keyframes(data.get("keyframes"), path)
     seq = data.get("sequence")
     if not isinstance(seq, dict):
         raise GaitError(f"{path}: 'sequence' must be a mapping with start, cycle, end, cycles")
     start, cycle, end = (_names(seq, k, path, keyframes) for k in ("start", "cycle", "end"))
     if not start + cycle + end:
         raise GaitError(f"{path}: 'sequence' plays no keyframe")
-    cycles = seq.get("cycles", 1)
-    if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 0:
-        raise GaitError(f"{path}: 'sequence.cycles' must be an integer >= 0, got {cycles!r}")
-    profs = data.get("profiles")
-    if not isinstance(profs, dict) or not profs:
-        raise GaitError(f"{path}: 'profiles' must map profile names to segment durations")
-    used = set(start + cycle + end)
-    profiles = {}
-    for pname, prof in profs.items():
-        durs = prof.get("durations") if isinstance(prof, dict) else None
-        if not isinstance(durs, dict):
-            raise GaitError(f"{path}: 'profiles.{pname}.durations' must map keyframe names to seconds")
-        for k in durs:
-            if k not in keyframes:
-                raise GaitError(f"{path}: 'profiles.{pname}.durations' names unknown keyframe '{k}'")
-        for k in sorted(used):
-            v = durs.get(k)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise GaitError(f"{path}: 'profiles.{pname}.durations.{k}' must be a duration > 0 s, got {v!r}")
-        profiles[str(pname)] = {k: float(v) for k, v in durs.items()}
+    cycles = number(seq.get("cycles", 1), f"{path}: 'sequence.cycles'", low=0, integer=True, error=GaitError)
+    profiles = _profiles(data.get("profiles"), path, keyframes, set(start + cycle + end))
     return Gait(name=str(data.get("name", path.stem)), keyframes=keyframes, start=start, cycle=cycle, end=end,
                 cycles=cycles, profiles=profiles, source=str(path), raw=data)
