@@ -7,6 +7,7 @@ behind the twin's units and timestep (docs/sim.md). Ratios within one run.
 """
 import argparse
 import json
+import resource
 import time
 from pathlib import Path
 
@@ -15,8 +16,10 @@ import numpy as np
 from mujoco import rollout
 
 from watschel_keyframes.gait import load_gait
-from watschel_sim.model import hinge_map, load_twin_config
+from watschel_sim.model import build_spec, hinge_map, load_twin_config
+from watschel_sim.tune import TuneSettings, tune
 from watschel_sim.twin import Twin
+from watschel_sim.walk import walk
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -89,8 +92,6 @@ def scaled_spec(length: float, mass: float, scale_gravity: bool) -> mujoco.MjSpe
     difference in the results is numerical. Torques scale with mass x length^2 (x gravity/length when
     gravity is kept, which the paper's servo gains cannot know; we scale them as for similarity).
     """
-    from watschel_sim.model import build_spec
-
     spec = build_spec()
     L, M = length, mass
     torque = M * L * L
@@ -157,14 +158,9 @@ def units(seq):
 
 def walk_and_tune(quick=False):
     """Walk episode real-time factor, and `watschel-sim tune` throughput on 2 worker processes vs 1."""
-    from watschel_sim.tune import TuneSettings, tune
-    from watschel_sim.walk import walk
-
     r = min((walk("paper", "sim", duration=5.0, compare=False) for _ in range(3)),
             key=lambda r: r.run.wall_time)
     out = {"walk_5s_rtf": r.run.real_time_factor, "walk_5s_distance_m": r.metrics["distance_m"]}
-    import resource
-
     st = dict(generations=1, population=4 if quick else 8, elite=1, episode_s=5.0, check_s=0.0)
     wall, cores = {}, {}
     for workers in (1, 2):

@@ -10,13 +10,17 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from watschel_keyframes.gait import load_gait
+from watschel_keyframes.gait import GaitError, load_gait
+from watschel_sim.tune import TuneSettings, tune, write_profile
+from watschel_sim.twin import Twin
 from watschel_sim.walk import (
     EPISODE_S,
+    MAX_EPISODE_S,
     PAPER_DISTANCE_M,
     Perturbation,
     chunked_sequences,
-    cycle_duration,
+    perturbed_twin,
+    plan_episode,
     play_gait,
     walk,
 )
@@ -64,8 +68,6 @@ def test_the_real_robot_timing_walks_less_in_the_twin():
 
 def test_chunked_playback_equals_one_sequence(geometry):
     """Sequences over max_keyframes play as chunks that start at the previous chunk's last keyframe."""
-    from watschel_sim.twin import Twin
-
     gait = load_gait("paper")
     one = play_gait(Twin(), gait, "sim", cycles=3, settle=0.2)[0]
     small = dataclasses.replace(geometry, max_keyframes=5)
@@ -80,7 +82,7 @@ def test_chunked_playback_equals_one_sequence(geometry):
 
 def test_lip_reference_is_matched_to_the_gait(episode, geometry):
     ref, c = episode.reference, episode.comparison
-    cyc = cycle_duration(episode.gait, "sim")
+    cyc = episode.gait.cycle_duration("sim")
     assert ref.t_sup == pytest.approx(cyc / 2) and ref.s_y == pytest.approx(geometry.l3)
     assert ref.z_c == pytest.approx(episode.standing_com_z)
     assert 0.0 <= c["y_lag_s"] < cyc
@@ -98,8 +100,6 @@ def test_lip_reference_is_matched_to_the_gait(episode, geometry):
 
 
 def test_perturbations_change_the_model_and_are_validated():
-    from watschel_sim.walk import perturbed_twin
-
     base = perturbed_twin()
     heavy = perturbed_twin(perturbation=Perturbation(mass=1.1, friction=0.9, servo_speed=0.9))
     assert heavy.model.body_mass.sum() == pytest.approx(1.1 * base.model.body_mass.sum())
@@ -114,7 +114,7 @@ def test_perturbations_change_the_model_and_are_validated():
 def test_walk_rejects_bad_input():
     with pytest.raises(ValueError, match="no timing profile 'fast'"):
         walk("paper", "fast", duration=1.0)
-    with pytest.raises(ValueError, match="duration must be > 0"):
+    with pytest.raises(ValueError, match=r"duration must be in \(0, 600\]"):
         walk("paper", "sim", duration=-1.0)
     with pytest.raises(ValueError, match="cycles must be an integer >= 0"):
         walk("paper", "sim", cycles=-2)
@@ -148,7 +148,7 @@ def test_walk_cli_json_and_report(tmp_path):
 
 
 def test_walk_cli_rejects_bad_arguments(tmp_path):
-    for args, message in ((["--cycles", "-1"], "--cycles must be >= 0"),
+    for args, message in ((["--cycles", "-1"], "--cycles must be >= 0, got -1"),
                           (["--feet", "steel"], "unknown foot design 'steel'"),
                           (["--profile", "fast"], "no timing profile 'fast'"),
                           (["--gait", str(tmp_path / "nope.yaml")], "nope.yaml")):
@@ -156,7 +156,7 @@ def test_walk_cli_rejects_bad_arguments(tmp_path):
                            text=True, cwd=ROOT, timeout=60)
         assert p.returncode == 2 and message in p.stderr, (args, p.stderr)
     p = subprocess.run(CLI + ["walk", "--duration", "0"], capture_output=True, text=True, cwd=ROOT, timeout=60)
-    assert p.returncode == 2 and "--duration must be a number > 0" in p.stderr
+    assert p.returncode == 2 and p.stderr == "watschel-sim walk: error: --duration must be > 0, got 0.0\n"
 
 
 def test_committed_sim_profile_records_its_tuning(episode):
@@ -173,8 +173,6 @@ def test_committed_sim_profile_records_its_tuning(episode):
 
 
 def test_tune_writes_a_profile_with_its_settings(tmp_path):
-    from watschel_sim.tune import TuneSettings, tune, write_profile
-
     path = tmp_path / "g.yaml"
     shutil.copy(ROOT / "config" / "gaits" / "paper.yaml", path)
     before = path.read_text()
@@ -182,12 +180,12 @@ def test_tune_writes_a_profile_with_its_settings(tmp_path):
     res = tune(st, progress=False)
     again = tune(dataclasses.replace(st, workers=1), progress=False)
     # deterministic, whatever the number of worker processes
-    assert res["durations"] == again["durations"] and res["score"] == again["score"]
+    assert res.durations == again.durations and res.score == again.score
     write_profile(path, "quick", res)
     g = load_gait(path)
-    assert g.profiles["quick"] == pytest.approx(res["durations"])
-    assert g.raw["profiles"]["quick"]["tuning"]["score_m"] == pytest.approx(res["score"]["score_m"], abs=1e-5)
-    assert path.read_text().startswith(before.rstrip("\n"))  # appended; nothing else changed
+    assert g.profiles["quick"] == pytest.approx(res.durations)
+    assert g.raw["profiles"]["quick"]["tuning"]["score_m"] == pytest.approx(res.score.score_m, abs=1e-5)
+    assert path.read_text().startswith(before)  # appended; nothing else changed (gaitfile keeps every other byte)
     write_profile(path, "quick", res)  # replacing it is idempotent
     assert load_gait(path).profiles == g.profiles
     with pytest.raises(ValueError, match="elite"):
@@ -203,3 +201,53 @@ def test_feet_study_cli():
     rows = json.loads(p.stdout)
     assert [r["foot"] for r in rows] == ["pla_table", "tpu_mat"]
     assert all(np.isfinite(r["distance_m"]) and r["fell"] in (True, False) for r in rows)
+
+
+# ---------------------------------------------------------------------- issue 12: sizes and numbers
+def test_episode_length_is_checked_before_anything_is_built(tmp_path):
+    """12.8: `--cycles 1000000000` (MemoryError) and a 1e6 s segment (hours): one error, at once."""
+    gait = load_gait("paper")
+    with pytest.raises(ValueError, match=r"1000000000 cycles .* more than the 600 s an episode may last: "
+                                         r"cycles must be <= 2226"):
+        plan_episode(gait, "sim", cycles=10**9, settle=0.5)
+    slow = gait.with_profile("slow", dict(gait.profiles["real"], stand_up=1e6))
+    with pytest.raises(ValueError, match="its start and end alone are longer"):
+        plan_episode(slow, "slow", cycles=0)
+    with pytest.raises(ValueError, match="settle must be a finite number, got inf"):
+        walk("paper", "sim", cycles=1, settle=float("inf"))
+    assert plan_episode(gait, "sim", duration=MAX_EPISODE_S).seconds == MAX_EPISODE_S
+    path = tmp_path / "big.yaml"
+    path.write_text((ROOT / "config" / "gaits" / "paper.yaml").read_text().replace("cycles: 6", "cycles: 1000000000"))
+    with pytest.raises(ValueError, match="cycles must be <= "):
+        walk(str(path), "sim")
+    with pytest.raises(GaitError, match="more than 100"):  # one sequence: the firmware's capacity
+        load_gait(path).joint_sequence("sim")
+
+
+def _cli(args, timeout=30):
+    return subprocess.run(CLI + args, capture_output=True, text=True, cwd=ROOT, timeout=timeout)
+
+
+def test_cli_numbers_get_one_line_naming_the_option(tmp_path):
+    """12.8 and 12.10: each bad number is one line naming the option and its range, exit 2, at once."""
+    big = tmp_path / "big.yaml"
+    big.write_text((ROOT / "config" / "gaits" / "paper.yaml").read_text().replace("stand_up: 0.3", "stand_up: 1000000"))
+    out = ["--out", str(tmp_path / "x")]
+    for args, message in (
+            (["walk", "--no-video", "--settle", "inf"], "--settle must be a finite number, got inf"),
+            (["walk", "--no-video", "--settle", "nan"], "--settle must be a finite number, got nan"),
+            (["walk", "--no-video", "--settle", "-1"], "--settle must be >= 0, got -1.0"),
+            (["walk", "--no-video", "--duration", "1e9"], r"--duration must be in (0, 600], got 1000000000.0"),
+            (["walk", "--no-video", "--cycles", "1000000000"], "cycles must be <= 2226"),
+            (["walk", "--no-video", "--cycles", "1.5"], "--cycles must be an integer >= 0, got '1.5'"),
+            (["walk", "--no-video", "--cycles", "0", "--gait", str(big), "--profile", "real"], "more than the 600 s"),
+            (["render", "--fps", "nan"], "--fps must be a finite number, got nan"),
+            (["render", "--fps", "1000"], "--fps must be in (0, 240], got 1000.0"),
+            (["render", "--stand", "nan"], "--stand must be a finite number, got nan"),
+            (["render", "--width", "8"], "--width must be >= 16, got 8"),
+            (["tune", "--dry-run", "--episode", "inf"], "--episode must be a finite number, got inf"),
+            (["feet", "--check", "nan"], "--check must be a finite number, got nan")):
+        p = _cli(args + (out if args[0] == "walk" else []))
+        lines = p.stderr.splitlines()
+        assert p.returncode == 2 and len(lines) == 1 and message in lines[0], (args, p.stderr)
+        assert lines[0].startswith(f"watschel-sim {args[0]}: error: "), lines

@@ -1,5 +1,6 @@
 """The amplitude search of `watschel-sim tune --amplitudes` and the gait it wrote, config/gaits/paper_tuned.yaml."""
 import dataclasses
+import multiprocessing
 import shutil
 import subprocess
 import sys
@@ -13,11 +14,14 @@ from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import load_gait
 from watschel_sim.tune import (
     NO_CHANGE,
+    CrossEntropy,
+    Score,
+    SearchSpace,
     TuneSettings,
     reachable_joint_poses,
     scaled_keyframes,
     tune,
-    tuned_gait_yaml,
+    tuned_gait_header,
     tuned_keys,
     write_tuned_gait,
 )
@@ -63,19 +67,19 @@ def quick_search(tmp_path_factory):
 def test_amplitude_search_rejects_unreachable_and_is_deterministic(quick_search):
     path, st, res = quick_search
     geo = load_geometry()
-    assert res["rejected_unreachable"] > 0
-    assert res["evaluated"] >= 2 and [h["candidates"] for h in res["history"]] == [3, 3]
-    am = res["amplitudes"]
+    assert res.rejected_unreachable > 0
+    assert res.evaluated >= 2 and [h.candidates for h in res.history] == [3, 3]
+    am = res.amplitudes
     assert 0.8 <= am["alpha_scale"] <= 1.15 and 0.8 <= am["step_scale"] <= 1.2
     assert -0.005 <= am["hip_z_offset"] <= 0.005
-    kf = {k: np.array(v) for k, v in res["keyframes"].items()}
+    kf = {k: np.array(v) for k, v in res.keyframes.items()}
     g = load_gait(path)
     expect = scaled_keyframes(g, tuned_keys(g), (am["alpha_scale"], am["step_scale"], am["hip_z_offset"]))
     assert all(np.allclose(kf[k], expect[k]) for k in expect)
     inverse(np.array(list(kf.values())), geo)  # the chosen keyframes are reachable as they are
     again = tune(dataclasses.replace(st, workers=1), progress=False)
-    for key in ("durations", "amplitudes", "score", "rejected_unreachable", "keyframes"):
-        assert again[key] == res[key], key
+    for key in ("durations", "amplitudes", "score", "rejected_unreachable", "keyframes", "history", "checked"):
+        assert getattr(again, key) == getattr(res, key), key
 
 
 def test_tuned_gait_file_is_new_loads_and_records_the_search(quick_search, tmp_path):
@@ -85,22 +89,45 @@ def test_tuned_gait_file_is_new_loads_and_records_the_search(quick_search, tmp_p
     assert path.read_text() == before  # the source gait is untouched
     g, src = load_gait(out), load_gait(path)
     assert g.name == "quick_tuned" and g.start == src.start and g.cycle == src.cycle and g.cycles == src.cycles
-    assert g.profiles["sim"] == pytest.approx(res["durations"]) and g.profiles["real"] == src.profiles["real"]
+    assert g.profiles["sim"] == pytest.approx(res.durations) and g.profiles["real"] == src.profiles["real"]
     assert np.array_equal(g.keyframes["stand_up"], src.keyframes["stand_up"])
-    for k, v in res["keyframes"].items():
+    for k, v in res.keyframes.items():
         assert g.keyframes[k] == pytest.approx(v, abs=1e-6), k
     text = out.read_text()
     assert text.startswith("# quick_tuned: derived from paper.yaml") and "unreachable ones were rejected" in text
     t = g.raw["profiles"]["sim"]["tuning"]
-    assert t["amplitudes"] == pytest.approx(res["amplitudes"])
-    assert t["rejected_unreachable"] == res["rejected_unreachable"]
-    assert t["score_m"] == pytest.approx(res["score"]["score_m"], abs=1e-5)
-    assert list(t["distances_m"]) == res["perturbations"]
+    assert t["amplitudes"] == pytest.approx(res.amplitudes)
+    assert t["rejected_unreachable"] == res.rejected_unreachable
+    assert t["score_m"] == pytest.approx(res.score.score_m, abs=1e-5)
+    assert list(t["distances_m"]) == res.perturbations
     with pytest.raises(ValueError, match="new file"):
         write_tuned_gait(path, res)
-    timing_only = dict(res, amplitudes=None)
+    timing_only = dataclasses.replace(res, amplitudes=None)
     with pytest.raises(ValueError, match="no amplitudes"):
-        tuned_gait_yaml(timing_only, "x")
+        tuned_gait_header(timing_only, "x")
+
+
+def test_cross_entropy_is_a_pure_ask_tell_optimizer():
+    """The optimizer alone, on a made-up score (no twin, no process, no file): it finds the optimum, the
+    same one for the same seed."""
+    st = TuneSettings(generations=15, population=16, elite=4, seed=4)
+    space = SearchSpace.of(load_gait("paper"), st)
+    target = np.linspace(0.05, 0.3, space.nd)
+
+    def search():
+        ce = CrossEntropy(space, st, space.seeds(("sim", "real")), space.reachable)
+        for _ in range(st.generations):
+            cands = ce.ask()
+            ce.tell(cands, [Score.of([(-float(np.abs(np.log(c / target)).sum()), False)]) for c in cands])
+        return ce
+
+    a, b = search(), search()
+    assert a.ranked()[0] == b.ranked()[0] and a.history == b.history
+    best = np.array(a.ranked()[0][0])
+    assert np.all(np.abs(np.log(best / target)) < 0.1), best  # within 10 %: 1 ms rounding, the 50 ms floor
+    assert [h.candidates for h in a.history] == [16] * 15 and a.rejected == 0
+    assert a.history[-1].best_score_m >= a.history[0].best_score_m
+    assert multiprocessing.active_children() == []
 
 
 def test_amplitude_search_rejections(tmp_path):

@@ -7,14 +7,48 @@
 
 To add a subcommand (`walk`, `tune`, ...): write `def add_<name>(sub)` that creates its parser with
 `sub.add_parser(...)` and sets `func=` to a function(args) -> int, and append it to SUBCOMMANDS.
-Modules that import mujoco are imported inside the functions, so `render` can choose the GL backend first.
+Modules that import mujoco are imported inside the functions: MuJoCo picks its GL backend when it is first
+imported, so `render.select_gl()` must run before (render itself imports mujoco only when it draws).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import re
 import sys
+from pathlib import Path
+
+from watschel_core.numbers import number, range_text
+from watschel_keyframes.gait import gait_path, load_gait
+from watschel_keyframes.gaitfile import block, dump
+
+from .render import select_gl, write_video
+
+MAX_FPS = 240.0  # frames per second of a rendered video (4 physics steps a frame)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors ("watschel-sim walk: error: --settle must be ..."), exit 2."""
+
+    def error(self, message):
+        message = re.sub(r"^argument ([^:]+): \1 ", r"\1 ", message)  # "argument --x: --x must" -> "--x must"
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def num(name: str, integer: bool = False, **bounds):
+    """An argparse type: a finite number (an integer with integer=True) in the range, else one clear line."""
+    def conv(text):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            what = "an integer" if integer else "a number"
+            raise argparse.ArgumentTypeError(f"{name} must be {what} {range_text(**bounds)}, got {text!r}") from None
+        try:
+            return number(value, name, integer=integer, **bounds)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+    return conv
 
 
 def _foot_arg(p: argparse.ArgumentParser) -> None:
@@ -24,30 +58,18 @@ def _foot_arg(p: argparse.ArgumentParser) -> None:
 def _gait_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
     p.add_argument("--profile", default="sim", help="timing profile of the gait (default: sim)")
-    p.add_argument("--cycles", type=int, default=None, help="gait cycles (default: the gait file's)")
-
-
-def load_sequence(args):
-    from watschel_keyframes.gait import gait_path, load_gait
-
-    if args.cycles is not None and args.cycles < 0:
-        raise ValueError(f"--cycles must be >= 0, got {args.cycles}")
-    return load_gait(gait_path(args.gait)).joint_sequence(args.profile, cycles=args.cycles)
+    p.add_argument("--cycles", type=num("--cycles", integer=True, low=0), default=None,
+                   help="gait cycles (default: the gait file's)")
 
 
 def cmd_render(args) -> int:
-    from .render import select_gl
-
-    backend = select_gl()
-    from .render import write_video
+    backend = select_gl()  # before anything imports mujoco
     from .twin import Run, Twin
+    from .walk import MAX_EPISODE_S
 
     for name in ("stand", "settle"):
-        if getattr(args, name) < 0:
-            raise ValueError(f"--{name} must be >= 0 s, got {getattr(args, name)}")
-    if args.fps <= 0 or args.width < 16 or args.height < 16:
-        raise ValueError("--fps must be > 0 and --width/--height >= 16")
-    seq = load_sequence(args)
+        number(getattr(args, name), f"--{name}", low=0, high=MAX_EPISODE_S)
+    seq = load_gait(gait_path(args.gait)).joint_sequence(args.profile, cycles=args.cycles)
     twin = Twin(args.foot)
     runs = []
     if args.stand > 0:
@@ -69,40 +91,31 @@ def add_render(sub) -> None:
     p = sub.add_parser("render", help="play a gait headless and write an MP4 and a PNG frame (offscreen GL)")
     _gait_args(p)
     _foot_arg(p)
-    p.add_argument("--stand", type=float, default=1.0, help="seconds standing before the gait (default 1)")
-    p.add_argument("--settle", type=float, default=1.0, help="seconds after the gait's last keyframe (default 1)")
+    p.add_argument("--stand", type=num("--stand", low=0), default=1.0, help="seconds standing before the gait (default 1)")
+    p.add_argument("--settle", type=num("--settle", low=0), default=1.0,
+                   help="seconds after the gait's last keyframe (default 1)")
     p.add_argument("--out", default="watschel_run.mp4", help="MP4 file ('' for none)")
     p.add_argument("--png", default="watschel_run.png", help="PNG file of one frame")
-    p.add_argument("--png-time", type=float, default=None, help="time (s) of the PNG frame (default: mid-run)")
-    p.add_argument("--fps", type=float, default=30.0)
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--png-time", type=num("--png-time", low=0), default=None,
+                   help="time (s) of the PNG frame (default: mid-run)")
+    p.add_argument("--fps", type=num("--fps", low=0, low_open=True, high=MAX_FPS), default=30.0)
+    p.add_argument("--width", type=num("--width", integer=True, low=16), default=640)
+    p.add_argument("--height", type=num("--height", integer=True, low=16), default=480)
     p.set_defaults(func=cmd_render)
 
 
-def _positive(name):
-    def conv(v):
-        x = float(v)
-        if not (x > 0 and x == x and x != float("inf")):
-            raise argparse.ArgumentTypeError(f"{name} must be a number > 0, got {v!r}")
-        return x
-    return conv
-
-
 def cmd_walk(args) -> int:
-    if args.cycles is not None and args.cycles < 0:
-        raise ValueError(f"--cycles must be >= 0, got {args.cycles}")
-    if not args.no_video:
-        from .render import select_gl
-
-        select_gl()
-    from watschel_keyframes.gait import gait_path, load_gait
-
-    from .walk import EPISODE_S, headline, summary, walk, write_report
-
     gait = load_gait(gait_path(args.gait))
-    duration = None if args.cycles is not None else (args.duration or EPISODE_S)
-    result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=args.settle)
+    if not args.no_video:
+        select_gl()  # before anything imports mujoco
+    from .report import summary, write_report
+    from .walk import EPISODE_S, MAX_EPISODE_S, headline, walk
+
+    settle = number(args.settle, "--settle", low=0, high=MAX_EPISODE_S)
+    duration = None
+    if args.cycles is None:
+        duration = number(args.duration or EPISODE_S, "--duration", low=0, low_open=True, high=MAX_EPISODE_S)
+    result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle)
     files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video)
     s = summary(result)
     if args.json:
@@ -119,10 +132,10 @@ def add_walk(sub) -> None:
     _gait_args(p)
     p.add_argument("--feet", "--foot", dest="foot", default=None,
                    help="foot design of config/feet.yaml (default: its `default`)")
-    p.add_argument("--duration", type=_positive("--duration"), default=None,
+    p.add_argument("--duration", type=num("--duration", low=0, low_open=True), default=None,
                    help="episode length in s of repeated cycles (default 5, the paper's episode; "
                         "ignored with --cycles, which plays start, N cycles and end)")
-    p.add_argument("--settle", type=float, default=0.5, help="s after the end keyframes (with --cycles)")
+    p.add_argument("--settle", type=num("--settle", low=0), default=0.5, help="s after the end keyframes (with --cycles)")
     p.add_argument("--out", default="out/walk", help="report folder (default out/walk)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (no OpenGL needed)")
@@ -130,8 +143,24 @@ def add_walk(sub) -> None:
     p.set_defaults(func=cmd_walk)
 
 
+def _tune_line(result) -> str:
+    sc, st = result.score, result.settings
+    amps = f", amplitudes {result.amplitudes}" if result.amplitudes else ""
+    return (f"best: worst-case {sc.score_m * 100:.2f} cm, nominal {sc.nominal_m * 100:.2f} cm in {st.episode_s:g} s = "
+            f"{result.speed_m_s * 100:.2f} cm/s{amps} ({result.evaluated} candidates, "
+            f"{result.rejected_unreachable} unreachable rejected, {result.workers} workers)")
+
+
 def cmd_tune(args) -> int:
-    from .tune import TuneSettings, profile_yaml, speed_of, tune, tuned_gait_yaml, write_profile, write_tuned_gait
+    from .tune import (
+        TuneSettings,
+        profile_note,
+        tune,
+        tuned_gait_header,
+        tuning_record,
+        write_profile,
+        write_tuned_gait,
+    )
 
     st = TuneSettings(gait=args.gait, base_profile=args.profile, foot=args.foot, generations=args.generations,
                       population=args.population, elite=args.elite, low=args.low, high=args.high, seed=args.seed,
@@ -142,38 +171,24 @@ def cmd_tune(args) -> int:
         raise ValueError("--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
     st.validate()  # ValueError naming the setting: exit 2
     result = tune(st, progress=not args.quiet)
-    if args.amplitudes:
-        from pathlib import Path
-
-        from watschel_keyframes.gait import gait_path
-
-        src = gait_path(args.gait)
-        out = Path(args.out_gait) if args.out_gait else src.with_name(src.stem + "_tuned.yaml")
-        if args.json:
-            print(json.dumps(result, indent=2))
-        else:
-            print(f"best: worst-case {result['score']['score_m'] * 100:.2f} cm, nominal "
-                  f"{result['score']['nominal_m'] * 100:.2f} cm in {st.episode_s:g} s = {speed_of(result) * 100:.2f} "
-                  f"cm/s, amplitudes {result['amplitudes']} ({result['evaluated']} candidates, "
-                  f"{result['rejected_unreachable']} unreachable rejected, {result['workers']} workers)")
-            print(tuned_gait_yaml(result, out.stem, args.write_profile))
-        if not args.dry_run:
-            write_tuned_gait(out, result, args.write_profile)
-            print(f"wrote {out} (profile {args.write_profile}); {src} unchanged", file=sys.stderr)
-        return 0
+    src = gait_path(args.gait)
+    out = Path(args.out_gait) if args.out_gait else src.with_name(src.stem + "_tuned.yaml")
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json.dumps(result.as_dict(), indent=2))
     else:
-        print(f"best: worst-case {result['score']['score_m'] * 100:.2f} cm, nominal "
-              f"{result['score']['nominal_m'] * 100:.2f} cm in {st.episode_s:g} s = {speed_of(result) * 100:.2f} cm/s "
-              f"({result['evaluated']} candidates, {result['workers']} workers)")
-        from watschel_keyframes.gait import load_gait
-
-        g = load_gait(result["gait_file"])
-        print(profile_yaml(args.write_profile, result, list(g.start) + list(g.cycle) + list(g.end)))
-    if not args.dry_run:
-        write_profile(result["gait_file"], args.write_profile, result)
-        print(f"wrote profiles.{args.write_profile} into {result['gait_file']}", file=sys.stderr)
+        print(_tune_line(result))
+        if args.amplitudes:
+            print("\n".join("# " + line for line in tuned_gait_header(result, out.stem).splitlines()))
+        record = {"note": profile_note(result), "durations": result.durations, "tuning": tuning_record(result)}
+        print(dump({"profiles": {args.write_profile: block(record)}}), end="")
+    if args.dry_run:
+        return 0
+    if args.amplitudes:
+        write_tuned_gait(out, result, args.write_profile)
+        print(f"wrote {out} (profile {args.write_profile}); {src} unchanged", file=sys.stderr)
+    else:
+        write_profile(result.gait_file, args.write_profile, result)
+        print(f"wrote profiles.{args.write_profile} into {result.gait_file}", file=sys.stderr)
     return 0
 
 
@@ -183,26 +198,28 @@ def add_tune(sub) -> None:
     p.add_argument("--profile", default="sim", help="profile the search starts from (default sim)")
     p.add_argument("--write-profile", default="sim", help="profile the result is written to (default sim)")
     _foot_arg(p)
-    p.add_argument("--generations", type=int, default=12)
-    p.add_argument("--population", type=int, default=16)
-    p.add_argument("--elite", type=int, default=4)
-    p.add_argument("--low", type=float, default=0.02, help="shortest segment, s")
-    p.add_argument("--high", type=float, default=0.5, help="longest segment, s")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--episode", type=float, default=5.0, help="s per scored episode (the paper's 5 s)")
-    p.add_argument("--check", type=float, default=30.0, help="s the best must walk, on every twin without falling and forward (0: skip)")
-    p.add_argument("--spread", type=float, default=0.1, help="perturbation of friction, mass, servo speed (0.1 = +-10%%)")
-    p.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    p.add_argument("--generations", type=num("--generations", integer=True, low=1), default=12)
+    p.add_argument("--population", type=num("--population", integer=True, low=1), default=16)
+    p.add_argument("--elite", type=num("--elite", integer=True, low=1), default=4)
+    p.add_argument("--low", type=num("--low", low=0, low_open=True), default=0.02, help="shortest segment, s")
+    p.add_argument("--high", type=num("--high", low=0, low_open=True), default=0.5, help="longest segment, s")
+    p.add_argument("--seed", type=num("--seed", integer=True, low=0), default=0)
+    p.add_argument("--episode", type=num("--episode", low=0, low_open=True), default=5.0, help="s per scored episode (the paper's 5 s)")
+    p.add_argument("--check", type=num("--check", low=0), default=30.0,
+                   help="s the best must walk, on every twin without falling and forward (0: skip)")
+    p.add_argument("--spread", type=num("--spread", low=0, high=1, high_open=True), default=0.1,
+                   help="perturbation of friction, mass, servo speed (0.1 = +-10%%)")
+    p.add_argument("--workers", type=num("--workers", integer=True, low=0), default=0, help="processes (0 = all cores)")
     p.add_argument("--amplitudes", action="store_true",
                    help="also search alpha/stepp_diff scale factors and a hip_z offset of the start and cycle "
                         "keyframes (IK-checked); writes a new gait file (--out-gait), never --gait")
-    p.add_argument("--alpha-scale", type=float, nargs=2, default=[0.5, 1.2], metavar=("LO", "HI"),
+    p.add_argument("--alpha-scale", type=num("--alpha-scale"), nargs=2, default=[0.5, 1.2], metavar=("LO", "HI"),
                    help="bounds of the factor on alpha (default 0.5 1.2)")
-    p.add_argument("--step-scale", type=float, nargs=2, default=[0.5, 1.3], metavar=("LO", "HI"),
+    p.add_argument("--step-scale", type=num("--step-scale"), nargs=2, default=[0.5, 1.3], metavar=("LO", "HI"),
                    help="bounds of the factor on stepp_diff_1/2 (default 0.5 1.3)")
-    p.add_argument("--hip-z-offset", type=float, nargs=2, default=[-0.005, 0.005], metavar=("LO", "HI"),
+    p.add_argument("--hip-z-offset", type=num("--hip-z-offset"), nargs=2, default=[-0.005, 0.005], metavar=("LO", "HI"),
                    help="bounds of the hip_z offset, m (default -0.005 0.005)")
-    p.add_argument("--local", type=float, default=0.0,
+    p.add_argument("--local", type=num("--local", low=0, high=2), default=0.0,
                    help="> 0: generation 0 samples around the start profile with this log-std (0: log-uniform)")
     p.add_argument("--out-gait", default=None,
                    help="with --amplitudes: the new gait file (default config/gaits/<gait>_tuned.yaml)")
@@ -258,8 +275,8 @@ def add_feet(sub) -> None:
     p.add_argument("--gait", default="paper")
     p.add_argument("--profile", default="sim")
     p.add_argument("--designs", nargs="*", default=None, help="designs of config/feet.yaml (default: all)")
-    p.add_argument("--duration", type=_positive("--duration"), default=5.0)
-    p.add_argument("--check", type=float, default=30.0, help="s of a second episode counting falls (0: skip)")
+    p.add_argument("--duration", type=num("--duration", low=0, low_open=True), default=5.0)
+    p.add_argument("--check", type=num("--check", low=0), default=30.0, help="s of a second episode counting falls (0: skip)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_feet)
 
@@ -268,7 +285,7 @@ SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="watschel-sim", description="Watschel's MuJoCo digital twin")
+    ap = Parser(prog="watschel-sim", description="Watschel's MuJoCo digital twin")
     sub = ap.add_subparsers(dest="command", required=True)
     for add in SUBCOMMANDS:
         add(sub)

@@ -18,7 +18,8 @@ with its parameters matched to the gait that was played (docs/walk.md):
   then delayed by the twin's measured response lag (compare_with_lip), reported as y_lag_s.
 
 `compare_with_lip` fills result.reference and result.comparison with what the paper states in
-words: y amplitude and period of both, the x deviation, the z variation.
+words: y amplitude and period of both, the x deviation, the z variation. `result` is a
+walk.WalkResult (this module imports nothing of walk: walk calls it).
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from watschel_core.config import load_geometry
 from watschel_lip import lip
 
 A_WEIGHT, B_WEIGHT = 1.0, 1.0  # the paper's a = b = 1 (II-C)
@@ -64,16 +66,23 @@ class LipReference:
                 "window_s": list(self.window)}
 
 
-def lip_reference(result, delay: float = 0.0) -> LipReference | None:
-    """The LIP plan matched to `result`'s gait (see the module doc); None if no full cycle was played."""
-    from .walk import cycle_duration, gcom_at
+def gcom_at(run, t: float) -> np.ndarray:
+    """gCoM (x, y) at time t (s) of the run, linearly interpolated; the run starts at (0-th step) t = dt."""
+    tt = np.concatenate([[0.0], run.time])
+    g0 = run.gcom[:1]
+    gx = np.interp(t, tt, np.concatenate([g0[:, 0], run.gcom[:, 0]]))
+    gy = np.interp(t, tt, np.concatenate([g0[:, 1], run.gcom[:, 1]]))
+    return np.array([gx, gy])
 
+
+def lip_reference(result, delay: float = 0.0) -> LipReference | None:
+    """The LIP plan matched to `result`'s gait (see the module doc); None without a gait or a full cycle."""
     run, g = result.run, result.gait
     cs = result.cycle_starts[result.cycle_starts <= run.duration + 1e-9]
-    if len(cs) < 2:
+    if g is None or len(cs) < 2:
         return None
-    geometry = _geometry()
-    t_sup = cycle_duration(g, result.profile) / 2.0
+    geometry = load_geometry()
+    t_sup = g.cycle_duration(result.profile) / 2.0
     z_c = result.standing_com_z
     s_y = geometry.l3
     t0 = max(0.0, float(cs[0]) - t_sup) + delay  # LIP phase 0: right support ending at the first cycle
@@ -92,12 +101,6 @@ def lip_reference(result, delay: float = 0.0) -> LipReference | None:
     ends = bool(g.end) and list(result.names[-len(g.end):]) == list(g.end)
     t_end = float(cs[-1]) + delay if ends else math.inf  # the twin stands down: the reference stops too
     return LipReference(plan=p, t_offset=t0, t_sup=t_sup, z_c=z_c, s_x=s_x, s_y=s_y, window=window, t_end=t_end)
-
-
-def _geometry():
-    from watschel_core.config import load_geometry
-
-    return load_geometry()
 
 
 def amplitude(y: np.ndarray) -> float:

@@ -13,7 +13,7 @@ TWIN_COLOR, LIP_COLOR = "tab:blue", "tab:red"
 
 
 def _plt():
-    import matplotlib
+    import matplotlib  # optional heavy dependency: only when a figure is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -23,7 +23,7 @@ def _plt():
 
 def _title(result, what):
     m = result.metrics
-    return (f"{what}\n{result.gait.name}/{result.profile}, foot {result.foot}: "
+    return (f"{what}\n{m['gait']}/{m['profile'] or '-'}, foot {result.foot}: "
             f"{m['distance_m'] * 100:.2f} cm in {m['duration_s']:.1f} s")
 
 

@@ -12,8 +12,6 @@ Score of a candidate: the worst gCoM distance over the paper's 5 s episode acros
 and six perturbed twins (foot friction, body mass, servo speed each x0.9 and x1.1); any fall scores
 -1 m. The best candidate must also walk 30 s on every twin without falling and with a positive distance,
 else the next one is taken (up to CHECKED of them).
-Episodes run in worker processes (multiprocessing, `workers`, default: all cores); a tqdm bar shows
-progress. Deterministic: numpy Generator(seed), results collected in submission order.
 
 With `amplitudes` the search also scales the tuned keyframes (the start's and the cycle's, not
 stand_up/stand_down) in IK variables: alpha x alpha_scale, stepp_diff_1/2 x step_scale, hip_z +
@@ -21,21 +19,38 @@ hip_z_offset (three numbers more per candidate, searched on a linear scale, roun
 0.5 mm). Every candidate's keyframes go through `watschel_ik.inverse` (the paper's grid IK, eqs.
 6-11) first: an unreachable candidate is rejected and redrawn, never clamped, and counted. The
 result is written as a new gait file (`write_tuned_gait`), not into the source gait.
+
+The pieces: `SearchSpace` (what is searched, in which units), `CrossEntropy` (the optimizer, ask/tell:
+no processes, no files), `Evaluator` (the worker processes and their perturbed twins), `tune()` (the
+loop and the long check), `TuneResult` (what it found); the gait file is written with
+watschel_keyframes.gaitfile. Deterministic: numpy Generator(seed), results collected in submission
+order, so the result does not depend on the worker count.
 """
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 import os
-import re
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-from .walk import EPISODE_S, Perturbation
+from watschel_core.config import load_geometry
+from watschel_core.numbers import number
+from watschel_ik.kinematics import UnreachableError, inverse
+from watschel_keyframes.gait import Gait, gait_path, load_gait
+from watschel_keyframes.gaitfile import set_profile, write_gait
+
+from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, perturbed_twin, play_gait
 
 FALL_SCORE = -1.0
 CHECKED = 8  # the best candidates given the long check, in rank order
+AMPLITUDE_NAMES = ("alpha_scale", "step_scale", "hip_z_offset")
+NO_CHANGE = (1.0, 1.0, 0.0)
+_AMP_STEP = np.array([0.01, 0.01, 0.0005])  # rounding of the amplitude parameters (factor, factor, m)
+DURATION_FLOOR = 0.05  # minimum log-std of a duration in the search: keep exploring
 
 
 def default_perturbations(spread: float = 0.1) -> list[Perturbation]:
@@ -68,20 +83,19 @@ class TuneSettings:
     local: float = 0.0                                # > 0: generation 0 samples around the start (log-std)
 
     def validate(self) -> "TuneSettings":
+        """self if every setting is in range, else ValueError naming it."""
         for k in ("generations", "population", "elite"):
-            v = getattr(self, k)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"tune: '{k}' must be an integer >= 1, got {v!r}")
+            number(getattr(self, k), f"tune: '{k}'", low=1, integer=True)
         if self.elite > self.population:
             raise ValueError(f"tune: elite ({self.elite}) must be <= population ({self.population})")
-        if not (0 < self.low < self.high):
+        low = number(self.low, "tune: 'low'", low=0, low_open=True)
+        if not low < number(self.high, "tune: 'high'"):
             raise ValueError(f"tune: need 0 < low < high, got low {self.low}, high {self.high}")
-        if not (self.episode_s > 0 and self.check_s >= 0):
-            raise ValueError("tune: episode_s must be > 0 and check_s >= 0")
-        if not (0 <= self.spread < 1):
-            raise ValueError(f"tune: spread must be in [0, 1), got {self.spread}")
-        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 0:
-            raise ValueError(f"tune: workers must be an integer >= 0 (0 = all cores), got {self.workers!r}")
+        number(self.seed, "tune: 'seed'", low=0, integer=True)
+        number(self.episode_s, "tune: 'episode_s'", low=0, low_open=True, high=MAX_EPISODE_S)
+        number(self.check_s, "tune: 'check_s'", low=0, high=MAX_EPISODE_S)
+        number(self.spread, "tune: 'spread'", low=0, high=1, high_open=True)
+        number(self.workers, "tune: 'workers' (0 = all cores)", low=0, integer=True)
         for k, floor in (("alpha_scale", 0.0), ("step_scale", 0.0), ("hip_z_offset", None)):
             v = getattr(self, k)
             ok = (isinstance(v, (tuple, list)) and len(v) == 2
@@ -89,8 +103,7 @@ class TuneSettings:
             if not ok or not v[0] <= v[1] or (floor is not None and v[0] <= floor):
                 raise ValueError(f"tune: '{k}' must be two finite numbers low <= high"
                                  f"{' with low > 0' if floor is not None else ''}, got {v!r}")
-        if not (math.isfinite(self.local) and 0 <= self.local <= 2):
-            raise ValueError(f"tune: 'local' must be a log-std in [0, 2], got {self.local!r}")
+        number(self.local, "tune: 'local' (a log-std)", low=0, high=2)
         return self
 
     def amplitude_bounds(self) -> np.ndarray:
@@ -98,45 +111,13 @@ class TuneSettings:
         return np.array([self.alpha_scale, self.step_scale, self.hip_z_offset], dtype=float)
 
 
-# ---------------------------------------------------------------------- worker side
-_W = {}
-
-
-def _init_worker(gait_file: str, foot, perturbations):
-    from watschel_keyframes.gait import load_gait
-
-    from .walk import perturbed_twin
-
-    _W["gait"] = load_gait(gait_file)
-    _W["twins"] = [perturbed_twin(foot, p) for p in perturbations]
-    _W["poses"] = _W["gait"].joint_poses(_W["twins"][0].geometry)
-
-
-def _episode(task):
-    """(durations dict, joint poses dict or None = the gait's, twin index, seconds) -> (distance m, fell)."""
-    from .walk import play_gait
-
-    durations, poses, k, seconds = task
-    g = _W["gait"]
-    g.profiles["_candidate"] = dict(durations)
-    run, _, _ = play_gait(_W["twins"][k], g, "_candidate", duration=seconds,
-                          poses=_W["poses"] if poses is None else poses)
-    fell = bool(run.fell or run.blew_up)
-    return float(run.gcom[-1, 0] - run.gcom[0, 0]), fell
-
-
-# ---------------------------------------------------------------------- search
+# ---------------------------------------------------------------------- what is searched
 def tuned_keys(gait) -> list[str]:
     keys = []
     for n in list(gait.start) + list(gait.cycle):
         if n not in keys and n != gait.start[0]:
             keys.append(n)
     return keys
-
-
-AMPLITUDE_NAMES = ("alpha_scale", "step_scale", "hip_z_offset")
-NO_CHANGE = (1.0, 1.0, 0.0)
-_AMP_STEP = np.array([0.01, 0.01, 0.0005])  # rounding of the amplitude parameters (factor, factor, m)
 
 
 def scaled_keyframes(gait, keys, amplitudes) -> dict:
@@ -154,8 +135,6 @@ def scaled_keyframes(gait, keys, amplitudes) -> dict:
 def reachable_joint_poses(keyframes: dict, geometry):
     """Joint angles per keyframe (watschel_ik.inverse, the paper's grid IK, eqs. 6-11), or None if any is
     out of reach (the candidate is rejected, never clamped)."""
-    from watschel_ik.kinematics import UnreachableError, inverse
-
     names = list(keyframes)
     try:
         q = inverse(np.array([keyframes[n] for n in names]), geometry)
@@ -164,315 +143,457 @@ def reachable_joint_poses(keyframes: dict, geometry):
     return dict(zip(names, q))
 
 
+@dataclass
+class SearchSpace:
+    """A candidate is a vector: the tuned keyframes' durations (s) and, with amplitudes, the three
+    amplitude parameters. The search runs on log(duration) (a 20 ms and a 40 ms segment differ as much
+    as 200 ms and 400 ms) and on the amplitudes as they are."""
+
+    gait: Gait
+    keys: list                # the tuned keyframes, in playback order
+    base: dict                # the profile the search starts from: the durations it does not tune
+    low: float
+    high: float
+    amplitudes: bool
+    amp_lo: np.ndarray
+    amp_hi: np.ndarray
+    geometry: object = None
+    _poses: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def of(cls, gait: Gait, s: TuneSettings) -> "SearchSpace":
+        lo, hi = s.amplitude_bounds().T
+        return cls(gait, tuned_keys(gait), dict(gait.durations(s.base_profile)), s.low, s.high, s.amplitudes,
+                   lo, hi, load_geometry())
+
+    @property
+    def nd(self) -> int:
+        return len(self.keys)
+
+    def clip(self, x) -> np.ndarray:
+        """Into the box, rounded: durations to 1 ms, amplitudes to _AMP_STEP."""
+        x = np.asarray(x, dtype=float)
+        d = np.round(np.clip(x[:self.nd], self.low, self.high), 3)
+        if not self.amplitudes:
+            return d
+        a = np.round(np.clip(x[self.nd:], self.amp_lo, self.amp_hi) / _AMP_STEP) * _AMP_STEP
+        return np.concatenate([d, np.round(a, 4)])
+
+    def to_search(self, c) -> np.ndarray:
+        return np.concatenate([np.log(c[:self.nd]), c[self.nd:]])
+
+    def from_search(self, z) -> np.ndarray:
+        return np.concatenate([np.exp(z[:self.nd]), z[self.nd:]])
+
+    def durations(self, c) -> dict:
+        """The whole profile of candidate c: the base profile with the tuned durations replaced."""
+        return dict(self.base, **dict(zip(self.keys, map(float, c[:self.nd]))))
+
+    def amplitudes_of(self, c) -> dict | None:
+        return dict(zip(AMPLITUDE_NAMES, (float(v) for v in c[self.nd:]))) if self.amplitudes else None
+
+    def keyframes(self, c) -> dict:
+        return scaled_keyframes(self.gait, self.keys, c[self.nd:])
+
+    def joint_poses(self, c):
+        """None: the gait's own keyframes; False: unreachable; else joint angles per keyframe."""
+        if not self.amplitudes:
+            return None
+        key = tuple(float(v) for v in c[self.nd:])
+        if key not in self._poses:
+            self._poses[key] = reachable_joint_poses(self.keyframes(c), self.geometry) or False
+        return self._poses[key]
+
+    def reachable(self, c) -> bool:
+        return self.joint_poses(c) is not False
+
+    def unchanged_in_box(self) -> bool:
+        """Whether the unchanged keyframes (NO_CHANGE) lie inside the amplitude box."""
+        lo, hi = self.amp_lo, self.amp_hi
+        return bool(lo[0] <= 1 <= hi[0] and lo[1] <= 1 <= hi[1] and lo[2] <= 0 <= hi[2])
+
+    def seeds(self, profiles) -> list[np.ndarray]:
+        """Generation 0's fixed candidates: the given profiles' durations with the keyframes unchanged
+        (none when the unchanged keyframes are outside the searched box)."""
+        if self.amplitudes and not self.unchanged_in_box():
+            return []
+        amps = list(NO_CHANGE) if self.amplitudes else []
+        return [self.clip([self.gait.profiles[p][k] for k in self.keys] + amps) for p in profiles]
+
+
+# ---------------------------------------------------------------------- the optimizer
+@dataclass(frozen=True)
+class Score:
+    """What the episodes of one candidate gave: the worst distance (a fall: FALL_SCORE), the nominal one."""
+
+    score_m: float
+    nominal_m: float
+    fell: bool
+    distances_m: list            # per twin, default_perturbations order
+    check_distance_m: float | None = None      # the long check, nominal twin
+    check_min_distance_m: float | None = None  # the long check, worst twin
+
+    @classmethod
+    def of(cls, outcomes) -> "Score":
+        """From (distance m, fell) per twin."""
+        dist = [float(d) for d, _ in outcomes]
+        fell = any(bool(f) for _, f in outcomes)
+        return cls(FALL_SCORE if fell else min(dist), dist[0], fell, dist)
+
+    def as_dict(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+@dataclass(frozen=True)
+class Generation:
+    generation: int
+    best_score_m: float
+    candidates: int
+    elite_mean: list
+
+
+class CrossEntropy:
+    """The cross-entropy method on a SearchSpace, as ask/tell: ask() draws a generation (rejecting the
+    candidates `feasible` refuses, counted in `rejected`), tell() takes their scores, keeps the elite
+    of all candidates so far and moves the sampling distribution to it. No processes, no files."""
+
+    def __init__(self, space: SearchSpace, s: TuneSettings, seeds=(), feasible=lambda c: True):
+        self.space, self.s, self.feasible = space, s, feasible
+        self.rng = np.random.default_rng(s.seed)
+        self.seeds = list(seeds)
+        self.generation, self.rejected = 0, 0
+        self.scored: dict = {}  # candidate tuple -> Score, in first-evaluation order
+        self.history: list[Generation] = []
+        self.mean, self.std, self.floor = self._initial()
+
+    def _initial(self):
+        sp, s = self.space, self.s
+        lo, hi = math.log(sp.low), math.log(sp.high)
+        if s.local > 0:
+            mean = np.log(np.clip([sp.base[k] for k in sp.keys], sp.low, sp.high))
+            std = np.full(sp.nd, s.local)
+        else:
+            mean = np.full(sp.nd, (lo + hi) / 2)
+            std = np.full(sp.nd, (hi - lo) / 3)
+        floor = np.full(sp.nd, DURATION_FLOOR)
+        if sp.amplitudes:  # amplitudes on a linear scale
+            local = s.local > 0 and sp.unchanged_in_box()
+            mean = np.concatenate([mean, NO_CHANGE if local else (sp.amp_lo + sp.amp_hi) / 2])
+            std = np.concatenate([std, (sp.amp_hi - sp.amp_lo) / (6 if s.local > 0 else 3)])
+            floor = np.concatenate([floor, _AMP_STEP * 2])
+        return mean, std, floor
+
+    def _draw(self) -> np.ndarray:
+        sp = self.space
+        if self.generation == 0 and self.s.local <= 0:
+            lo, hi = math.log(sp.low), math.log(sp.high)
+            z = np.concatenate([self.rng.uniform(lo, hi, sp.nd)]
+                               + ([self.rng.uniform(sp.amp_lo, sp.amp_hi)] if sp.amplitudes else []))
+        else:
+            z = self.rng.normal(self.mean, self.std)
+        return sp.clip(sp.from_search(z))
+
+    def ask(self) -> list[np.ndarray]:
+        """`population` feasible candidates of the next generation (the seeds first in generation 0)."""
+        n = self.s.population
+        cands, pending, tries = [], list(self.seeds) if self.generation == 0 else [], 0
+        while len(cands) < n and tries < 100 * n:
+            c = pending.pop(0) if pending else self._draw()
+            tries += 1
+            if not self.feasible(c):
+                self.rejected += 1  # out of the IK's reach: rejected, never clamped
+                continue
+            cands.append(c)
+        if not cands:
+            raise ValueError(f"tune: no candidate of generation {self.generation} is reachable ({self.rejected} "
+                             "rejected by watschel_ik.inverse); narrow --alpha-scale/--step-scale/--hip-z-offset")
+        return cands
+
+    def tell(self, candidates, scores: list[Score]) -> None:
+        for c, sc in zip(candidates, scores):
+            self.scored[tuple(c.tolist())] = sc
+        ranked = self.ranked()
+        elite = np.array([self.space.to_search(np.array(k)) for k, _ in ranked[:self.s.elite]])
+        self.mean = elite.mean(axis=0)
+        self.std = np.maximum(elite.std(axis=0), self.floor)  # a minimum spread: keep exploring
+        self.history.append(Generation(self.generation, ranked[0][1].score_m, len(candidates),
+                                       [round(float(v), 4) for v in self.space.from_search(self.mean)]))
+        self.generation += 1
+
+    def ranked(self) -> list[tuple[tuple, Score]]:
+        """Every candidate so far, best score first (ties: the first evaluated first)."""
+        return sorted(self.scored.items(), key=lambda kv: -kv[1].score_m)
+
+
+# ---------------------------------------------------------------------- the evaluator (worker processes)
+_W = {}
+
+
+def _init_worker(gait_file: str, foot, perturbations):
+    _W["gait"] = load_gait(gait_file)
+    _W["twins"] = [perturbed_twin(foot, p) for p in perturbations]
+    _W["poses"] = _W["gait"].joint_poses(_W["twins"][0].geometry)
+
+
+def _episode(task):
+    """(durations dict, joint poses dict or None = the gait's, twin index, seconds) -> (distance m, fell)."""
+    durations, poses, k, seconds = task
+    g = _W["gait"].with_profile("_candidate", durations)
+    run, _, _ = play_gait(_W["twins"][k], g, "_candidate", duration=seconds,
+                          poses=_W["poses"] if poses is None else poses)
+    fell = bool(run.fell or run.blew_up)
+    return float(run.gcom[-1, 0] - run.gcom[0, 0]), fell
+
+
 def pool_context():
     """multiprocessing context for episode workers: spawn. Not "fork": a parent with threads (rclpy/DDS,
     a test runner) can leave a lock held in the forked child, which then hangs forever (seen once in
     the full test suite); with forkserver, Pool.terminate hung joining a worker (seen once too)."""
-    import multiprocessing as mp
-
     return mp.get_context("spawn")
 
 
-def tune(settings: TuneSettings, progress: bool = True) -> dict:
-    from tqdm import tqdm
+class Evaluator:
+    """Episodes on the nominal and the perturbed twins, in `workers` spawned processes that each build the
+    twins once. Use as a context manager; run() returns outcomes in submission order."""
 
-    from watschel_core.config import load_geometry
-    from watschel_keyframes.gait import gait_path, load_gait
+    def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None):
+        self.gait_file, self.foot, self.perturbations = str(gait_file), foot, list(perturbations)
+        self.workers, self.on_episode = workers, on_episode
+        self.pool = None
 
+    def __enter__(self) -> "Evaluator":
+        self.pool = pool_context().Pool(self.workers, initializer=_init_worker,
+                                        initargs=(self.gait_file, self.foot, self.perturbations))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.pool.terminate()
+        self.pool.join()
+
+    def run(self, jobs, seconds: float) -> list[list[tuple[float, bool]]]:
+        """jobs: (durations, joint poses or None) per candidate; per candidate, (distance m, fell) per twin."""
+        p = len(self.perturbations)
+        tasks = [(d, q, k, seconds) for d, q in jobs for k in range(p)]
+        out = []
+        for r in self.pool.imap(_episode, tasks, chunksize=1):
+            out.append(r)
+            if self.on_episode is not None:
+                self.on_episode()
+        return [out[i * p:(i + 1) * p] for i in range(len(jobs))]
+
+
+# ---------------------------------------------------------------------- the search
+@dataclass(frozen=True)
+class Check:
+    candidate: list
+    walked: bool                 # no twin fell and every twin walked forward over check_s
+    distances_m: list
+
+    def as_dict(self) -> dict:
+        return {"candidate": self.candidate, "walked_30s": self.walked, "check_distances_m": self.distances_m}
+
+
+@dataclass(frozen=True)
+class Found:
+    """A candidate as a profile: the tuned durations, the amplitudes (None: timing only), its score."""
+
+    durations: dict
+    amplitudes: dict | None
+    score: Score
+
+    def as_dict(self) -> dict:
+        return {"durations": self.durations, "amplitudes": self.amplitudes, **self.score.as_dict()}
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    durations: dict              # the whole tuned profile (s)
+    tuned: list                  # the keyframes searched
+    score: Score
+    start_durations: dict        # the tuned keyframes' durations in the start profile
+    fastest_nominal: Found | None  # the fastest non-falling candidate on the nominal twin
+    history: list                # Generation per generation
+    checked: list                # Check per candidate given the long check
+    settings: TuneSettings
+    perturbations: list          # labels, in Score.distances_m order
+    evaluated: int
+    rejected_unreachable: int
+    gait_file: str
+    workers: int
+    amplitudes: dict | None
+    keyframes: dict | None       # with amplitudes: every keyframe (IK variables) as searched
+
+    @property
+    def speed_m_s(self) -> float:
+        return self.score.nominal_m / self.settings.episode_s
+
+    def as_dict(self) -> dict:
+        """JSON-ready (`watschel-sim tune --json`)."""
+        out = {"durations": self.durations, "tuned": self.tuned, "score": self.score.as_dict(),
+               "start_durations": self.start_durations,
+               "fastest_nominal": self.fastest_nominal.as_dict() if self.fastest_nominal else None,
+               "history": [asdict(h) for h in self.history], "checked": [c.as_dict() for c in self.checked],
+               "settings": asdict(self.settings), "perturbations": self.perturbations, "evaluated": self.evaluated,
+               "rejected_unreachable": self.rejected_unreachable, "gait_file": self.gait_file,
+               "workers": self.workers, "amplitudes": self.amplitudes}
+        if self.keyframes is not None:
+            out["keyframes"] = self.keyframes
+        return out
+
+
+def _scores(ev: Evaluator, space: SearchSpace, cands, seconds: float) -> list[Score]:
+    return [Score.of(r) for r in ev.run([(space.durations(c), space.joint_poses(c)) for c in cands], seconds)]
+
+
+def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float):
+    """The best candidate that walks `check_s` s on every twin (no fall, forward): (candidate, Score, checks)."""
+    checks = []
+    for cand, sc in ranked[:CHECKED]:
+        if sc.fell:
+            break
+        if check_s > 0:
+            c = np.array(cand)
+            r = ev.run([(space.durations(c), space.joint_poses(c))], check_s)[0]
+            # no twin may fall, nor walk backwards over the check (slow drifts show only after 5 s)
+            ok = not any(bool(f) for _, f in r) and min(float(d) for d, _ in r) > 0
+            checks.append(Check(list(cand), ok, [float(d) for d, _ in r]))
+            if not ok:
+                continue
+            sc = replace(sc, check_distance_m=float(r[0][0]), check_min_distance_m=float(min(d for d, _ in r)))
+        return cand, sc, checks
+    return None, None, checks
+
+
+def _result(space: SearchSpace, search: CrossEntropy, best, score: Score, checks, s: TuneSettings, path,
+            perts, workers) -> TuneResult:
+    nd = space.nd
+    walking = [(k, v) for k, v in search.scored.items() if not v.fell]
+    fastest = max(walking, key=lambda kv: kv[1].nominal_m) if walking else None
+    return TuneResult(
+        durations=space.durations(best), tuned=list(space.keys), score=score,
+        start_durations={k: space.base[k] for k in space.keys},
+        fastest_nominal=(Found(dict(zip(space.keys, fastest[0][:nd])), space.amplitudes_of(fastest[0]), fastest[1])
+                         if fastest else None),
+        history=list(search.history), checked=checks, settings=s, perturbations=[p.label for p in perts],
+        evaluated=len(search.scored), rejected_unreachable=search.rejected, gait_file=str(path), workers=workers,
+        amplitudes=space.amplitudes_of(best),
+        keyframes=({k: [float(x) for x in v] for k, v in space.keyframes(best).items()} if s.amplitudes else None))
+
+
+def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
+    """Run the search (module doc); RuntimeError if no candidate walks without falling."""
     s = settings.validate()
     path = gait_path(s.gait)
     gait = load_gait(path)
     for prof in (s.base_profile, "real"):
-        if prof not in gait.profiles:
-            raise ValueError(f"{path}: no timing profile '{prof}'")
-    keys = tuned_keys(gait)
-    nd = len(keys)
-    base = dict(gait.profiles[s.base_profile])
+        gait.durations(prof)
+    space = SearchSpace.of(gait, s)
+    search = CrossEntropy(space, s, space.seeds((s.base_profile, "real")), space.reachable)
+    first = search.ask()  # before any worker starts: an unreachable search box fails at once
     perts = default_perturbations(s.spread)
-    rng = np.random.default_rng(s.seed)
-    geometry = load_geometry()
-    amp_lo, amp_hi = s.amplitude_bounds().T
-    if s.amplitudes and not (amp_lo[0] <= 1 <= amp_hi[0] and amp_lo[1] <= 1 <= amp_hi[1]
-                             and amp_lo[2] <= 0 <= amp_hi[2]):
-        seed_amps = None  # the unchanged keyframes are outside the searched box: no seed candidates
-    else:
-        seed_amps = list(NO_CHANGE)
-
-    def clip(x):
-        x = np.asarray(x, dtype=float)
-        d = np.round(np.clip(x[:nd], s.low, s.high), 3)
-        if not s.amplitudes:
-            return d
-        a = np.round(np.clip(x[nd:], amp_lo, amp_hi) / _AMP_STEP) * _AMP_STEP
-        return np.concatenate([d, np.round(a, 4)])
-
-    def joint_poses(c):
-        """None: the gait's own keyframes; False: unreachable; else joint angles per keyframe."""
-        if not s.amplitudes:
-            return None
-        return reachable_joint_poses(scaled_keyframes(gait, keys, c[nd:]), geometry) or False
-
-    seeds = []
-    if not s.amplitudes or seed_amps is not None:
-        for prof in (s.base_profile, "real"):
-            seeds.append(clip([gait.profiles[prof][k] for k in keys] + (seed_amps if s.amplitudes else [])))
     workers = s.workers or os.cpu_count() or 1
-    ctx = pool_context()
-    total = s.generations * s.population * len(perts)
-    history, scored, rejected = [], {}, 0
-    lo, hi = math.log(s.low), math.log(s.high)  # the search runs on log(duration): a 20 ms and a 40 ms
-    if s.local > 0:                               # segment differ as much as 200 ms and 400 ms
-        mean = np.log(np.clip([base[k] for k in keys], s.low, s.high))
-        std = np.full(nd, s.local)
-    else:
-        mean = np.full(nd, (lo + hi) / 2)
-        std = np.full(nd, (hi - lo) / 3)
-    if s.amplitudes:  # amplitudes on a linear scale
-        mean = np.concatenate([mean, NO_CHANGE if s.local > 0 and seed_amps is not None else (amp_lo + amp_hi) / 2])
-        std = np.concatenate([std, (amp_hi - amp_lo) / (6 if s.local > 0 else 3)])
-    floor = np.concatenate([np.full(nd, 0.05), _AMP_STEP * 2]) if s.amplitudes else np.full(nd, 0.05)
-    to_search = (lambda c: np.concatenate([np.log(c[:nd]), c[nd:]]))
-    from_search = (lambda z: np.concatenate([np.exp(z[:nd]), z[nd:]]))
-
-    def draw(gen):
-        if gen == 0 and s.local <= 0:
-            z = np.concatenate([rng.uniform(lo, hi, nd)] + ([rng.uniform(amp_lo, amp_hi)] if s.amplitudes else []))
-        else:
-            z = rng.normal(mean, std)
-        return clip(from_search(z))
-
-    def draw_generation(gen):
-        nonlocal rejected
-        cands, poses = [], []
-        pending = list(seeds) if gen == 0 else []
-        tries = 0
-        while len(cands) < s.population and tries < 100 * s.population:
-            c = pending.pop(0) if pending else draw(gen)
-            tries += 1
-            q = joint_poses(c)
-            if q is False:
-                rejected += 1  # out of the IK's reach: rejected, never clamped
-                continue
-            cands.append(c)
-            poses.append(q)
-        if not cands:
-            raise ValueError(f"tune: no candidate of generation {gen} is reachable ({rejected} rejected by "
-                             f"watschel_ik.inverse); narrow --alpha-scale/--step-scale/--hip-z-offset")
-        return cands, poses
-
-    first = draw_generation(0)  # before any worker starts: an unreachable search box fails at once
-    with ctx.Pool(workers, initializer=_init_worker, initargs=(str(path), s.foot, perts)) as pool, \
-            tqdm(total=total, desc="tune", unit="episode", disable=not progress, dynamic_ncols=True, mininterval=1.0) as bar:
-
-        def evaluate(cands, poses, seconds):
-            tasks = [(dict(base, **dict(zip(keys, map(float, c[:nd])))), q, k, seconds)
-                     for c, q in zip(cands, poses) for k in range(len(perts))]
-            out = []
-            for r in pool.imap(_episode, tasks, chunksize=1):
-                out.append(r)
-                bar.update(1)
-            return np.array(out, dtype=object).reshape(len(cands), len(perts), 2)
-
+    bar = tqdm(total=s.generations * s.population * len(perts), desc="tune", unit="episode", disable=not progress,
+               dynamic_ncols=True, mininterval=1.0)
+    with bar, Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1)) as ev:
         for gen in range(s.generations):
-            cands, poses = first if gen == 0 else draw_generation(gen)
-            res = evaluate(cands, poses, s.episode_s)
-            for c, r in zip(cands, res):
-                dist = [float(x) for x in r[:, 0]]
-                fell = any(bool(f) for f in r[:, 1])
-                score = FALL_SCORE if fell else min(dist)
-                scored[tuple(c.tolist())] = {"score_m": score, "nominal_m": dist[0], "fell": fell,
-                                             "distances_m": dist}
+            cands = first if gen == 0 else search.ask()
+            search.tell(cands, _scores(ev, space, cands, s.episode_s))
             bar.total -= (s.population - len(cands)) * len(perts)
-            ranked = sorted(scored.items(), key=lambda kv: -kv[1]["score_m"])
-            elite = np.array([to_search(np.array(k)) for k, _ in ranked[:s.elite]])
-            mean = elite.mean(axis=0)
-            std = np.maximum(elite.std(axis=0), floor)  # a minimum spread: keep exploring
-            history.append({"generation": gen, "best_score_m": ranked[0][1]["score_m"], "candidates": len(cands),
-                            "elite_mean": [round(float(v), 4) for v in from_search(mean)]})
-            bar.set_postfix(best=f"{ranked[0][1]['score_m'] * 100:.2f} cm", rejected=rejected)
-        best, info, checked = None, None, []
+            bar.set_postfix(best=f"{search.history[-1].best_score_m * 100:.2f} cm", rejected=search.rejected)
+        ranked = search.ranked()
         if s.check_s > 0:
             bar.total += len(perts) * min(len(ranked), CHECKED)
             bar.refresh()
-        for cand, inf in ranked[:CHECKED]:
-            if inf["fell"]:
-                break
-            if s.check_s > 0:
-                c = np.array(cand)
-                r = evaluate([c], [joint_poses(c)], s.check_s)[0]
-                # no twin may fall, nor walk backwards over the check (slow drifts show only after 5 s)
-                ok = not any(bool(f) for f in r[:, 1]) and min(float(x) for x in r[:, 0]) > 0
-                checked.append({"candidate": list(cand), "walked_30s": ok,
-                                "check_distances_m": [float(x) for x in r[:, 0]]})
-                if not ok:
-                    continue
-                inf = dict(inf, check_distance_m=float(r[0, 0]), check_min_distance_m=float(min(r[:, 0])))
-            best, info = cand, inf
-            break
+        best, score, checks = _check_best(ev, space, ranked, s.check_s)
     if best is None:
         raise RuntimeError("tune: no candidate walked without falling; widen the bounds or add generations")
-    durations = dict(gait.profiles[s.base_profile])
-    durations.update({k: float(v) for k, v in zip(keys, best[:nd])})
+    return _result(space, search, np.array(best), score, checks, s, path, perts, workers)
 
-    def amps(c):
-        return dict(zip(AMPLITUDE_NAMES, (float(v) for v in c[nd:]))) if s.amplitudes else None
 
-    walking = [(k, v) for k, v in scored.items() if not v["fell"]]
-    fastest = max(walking, key=lambda kv: kv[1]["nominal_m"]) if walking else None
-    out = {"durations": durations, "tuned": keys, "score": info, "start_durations": {k: base[k] for k in keys},
-           "fastest_nominal": ({"durations": dict(zip(keys, fastest[0][:nd])), "amplitudes": amps(fastest[0]),
-                                **fastest[1]} if fastest else None),
-           "history": history, "checked": checked,
-           "settings": asdict(s), "perturbations": [p.label for p in perts], "evaluated": len(scored),
-           "rejected_unreachable": rejected, "gait_file": str(path), "workers": workers,
-           "amplitudes": amps(best)}
+# ---------------------------------------------------------------------- gait files (watschel_keyframes.gaitfile)
+def _r5(x) -> float:
+    return round(float(x), 5)
+
+
+def tuning_record(result: TuneResult) -> dict:
+    """The `tuning:` record of a tuned profile: how it was searched and what it scored (docs/walk.md)."""
+    s, sc = result.settings, result.score
+    seeds = ("the start profile below and profile 'real'" + (" (keyframes unchanged)" if s.amplitudes else "")
+             + ", then " + (f"samples around the start profile (log-std {s.local:g})" if s.local > 0
+                            else "log-uniform samples"))
+    t = {"method": f"cross-entropy, seed {s.seed}, {s.generations} generations x {s.population} candidates, elite "
+                   f"{s.elite}, bounds [{s.low:g}, {s.high:g}] s, rounded to 1 ms",
+         "foot": s.foot or "default", "generation_0_seeds": seeds, "start_profile": result.start_durations,
+         "episode_s": s.episode_s, "perturbations": result.perturbations,
+         "score": f"worst-case distance over the perturbations, a fall scores {FALL_SCORE:g} m",
+         "workers": result.workers, "score_m": _r5(sc.score_m), "nominal_distance_m": _r5(sc.nominal_m),
+         "nominal_speed_m_s": _r5(result.speed_m_s), "check_s": s.check_s}
+    if sc.check_distance_m is not None:
+        t.update(check_distance_m=_r5(sc.check_distance_m), check_min_distance_m=_r5(sc.check_min_distance_m))
+    t["candidates_evaluated"] = result.evaluated
+    if result.fastest_nominal:
+        t.update(fastest_nominal_distance_m=_r5(result.fastest_nominal.score.nominal_m),
+                 fastest_nominal_score_m=_r5(result.fastest_nominal.score.score_m))
     if s.amplitudes:
-        out["keyframes"] = {k: [float(x) for x in v] for k, v in scaled_keyframes(gait, keys, best[nd:]).items()}
-    return out
+        t["amplitude_search"] = {**{k: list(getattr(s, k)) for k in AMPLITUDE_NAMES}, "local": s.local}
+        t["amplitudes"] = result.amplitudes
+        t["rejected_unreachable"] = result.rejected_unreachable
+    t["distances_m"] = {lab: _r5(d) for lab, d in zip(result.perturbations, sc.distances_m)}
+    return t
 
 
-# ---------------------------------------------------------------------- gait file
-def profile_yaml(name: str, result: dict, order: list[str]) -> str:
-    """The YAML text of a tuned profile, indented like config/gaits/*.yaml's `profiles` entries."""
-    s, sc = result["settings"], result["score"]
-    d = result["durations"]
-    lines = [f"  {name}:",
-             f"    note: tuned in the twin by `watschel-sim tune` (cross-entropy search over {len(result['tuned'])} "
-             f"segment durations{' and 3 keyframe amplitudes' if s.get('amplitudes') else ''}; docs/walk.md)",
-             "    durations:"]
-    for k in order:
-        if k in d:
-            lines.append(f"      {k}: {d[k]:g}")
-    pert = ", ".join(result["perturbations"])
-    lines += ["    tuning:",
-              f"      method: cross-entropy, seed {s['seed']}, {s['generations']} generations x {s['population']} "
-              f"candidates, elite {s['elite']}, bounds [{s['low']:g}, {s['high']:g}] s, rounded to 1 ms",
-              f"      foot: {s['foot'] or 'default'}",
-              "      generation_0_seeds: the start profile below and profile 'real'"
-              + (" (keyframes unchanged)" if s.get("amplitudes") else "") + ", then "
-              + (f"samples around the start profile (log-std {s['local']:g})" if s.get("local", 0) > 0
-                 else "log-uniform samples"),
-              "      start_profile: {" + ", ".join(f"{k}: {v:g}" for k, v in result.get("start_durations", {}).items())
-              + "}",
-              f"      episode_s: {s['episode_s']:g}",
-              f"      perturbations: [{pert}]",
-              f"      score: worst-case distance over the perturbations, a fall scores {FALL_SCORE:g} m",
-              f"      workers: {result['workers']}",
-              f"      score_m: {sc['score_m']:.5f}",
-              f"      nominal_distance_m: {sc['nominal_m']:.5f}",
-              f"      nominal_speed_m_s: {sc['nominal_m'] / s['episode_s']:.5f}",
-              f"      check_s: {s['check_s']:g}",
-              f"      check_distance_m: {sc.get('check_distance_m', float('nan')):.5f}",
-              f"      check_min_distance_m: {sc.get('check_min_distance_m', float('nan')):.5f}  # worst twin",
-              f"      candidates_evaluated: {result['evaluated']}"]
-    fast = result.get("fastest_nominal")
-    if fast:
-        lines.append(f"      fastest_nominal_distance_m: {fast['nominal_m']:.5f}  # best nominal candidate, "
-                     f"worst case {fast['score_m']:.5f} m")
-    if s.get("amplitudes"):
-        am = result["amplitudes"]
-        lines += ["      amplitude_search: {" + ", ".join(f"{k}: [{s[k][0]:g}, {s[k][1]:g}]" for k in AMPLITUDE_NAMES)
-                  + f", local: {s['local']:g}" + "}",
-                  "      amplitudes: {" + ", ".join(f"{k}: {am[k]:g}" for k in AMPLITUDE_NAMES) + "}",
-                  f"      rejected_unreachable: {result['rejected_unreachable']}"]
-        lines.append("      distances_m: {" + ", ".join(f"'{lab}': {d:.5f}" for lab, d in
-                                                   zip(result["perturbations"], sc["distances_m"])) + "}")
-    return "\n".join(lines) + "\n"
+def profile_note(result: TuneResult) -> str:
+    return (f"tuned in the twin by `watschel-sim tune` (cross-entropy search over {len(result.tuned)} segment durations"
+            f"{' and 3 keyframe amplitudes' if result.settings.amplitudes else ''}; docs/walk.md)")
 
 
-def write_profile(path, name: str, result: dict) -> None:
-    """Replace (or append) `profiles.<name>` in the gait file, keeping every other byte."""
-    from watschel_keyframes.gait import load_gait
+def _played(gait: Gait) -> list[str]:
+    """Each keyframe the gait plays, once, in playback order."""
+    return list(dict.fromkeys(list(gait.start) + list(gait.cycle) + list(gait.end)))
 
-    path = Path(path)
-    text = path.read_text()
+
+def write_profile(path, name: str, result: TuneResult) -> Path:
+    """Set `profiles.<name>` of the gait file to the tuned durations with its note and tuning record."""
     gait = load_gait(path)
-    order = list(dict.fromkeys(list(gait.start) + list(gait.cycle) + list(gait.end)))
-    block = profile_yaml(name, result, order)
-    lines = text.splitlines(keepends=True)
-    try:
-        top = next(i for i, l in enumerate(lines) if l.rstrip() == "profiles:")
-    except StopIteration:
-        raise ValueError(f"{path}: no top-level 'profiles:' key") from None
-    start = next((i for i in range(top + 1, len(lines)) if re.match(rf"^  {re.escape(name)}:\s*$", lines[i])), None)
-    if start is None:
-        end = next((i for i in range(top + 1, len(lines)) if lines[i].strip() and not lines[i].startswith(" ")),
-                   len(lines))
-        new = lines[:end] + [block] + lines[end:]
-    else:
-        end = next((i for i in range(start + 1, len(lines))
-                    if lines[i].strip() and not lines[i].startswith("   ")), len(lines))
-        new = lines[:start] + [block] + lines[end:]
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text("".join(new))
-    load_gait(tmp)  # the new file must load
-    os.replace(tmp, path)
+    durations = {k: result.durations[k] for k in _played(gait) if k in result.durations}
+    return set_profile(path, name, durations, note=profile_note(result), tuning=tuning_record(result))
 
 
-def _pose_yaml(name: str, pose, width: int) -> str:
-    v = dict(zip(("hip_z", "alpha", "stepp_diff_1", "stepp_diff_2"), (round(float(x), 6) + 0.0 for x in pose)))
-    return f"  {name + ':':<{width}} {{" + ", ".join(f"{k}: {x:g}" for k, x in v.items()) + "}"
-
-
-def tuned_gait_yaml(result: dict, name: str, profile: str = "sim") -> str:
-    """A new gait file: the source gait's keyframes as scaled by the amplitude search, its sequence and
-    'real' profile, and the found timing as `profile`, with a header saying how it derives."""
-    from watschel_keyframes.gait import load_gait
-
-    if not result.get("amplitudes"):
+def tuned_gait_header(result: TuneResult, name: str) -> str:
+    """The comment at the top of a tuned gait file: how it derives from its source."""
+    if not result.amplitudes:
         raise ValueError("tune: the result has no amplitudes (run the search with amplitudes=True)")
-    src = load_gait(result["gait_file"])
-    am, s, sc = result["amplitudes"], result["settings"], result["score"]
-    tuned = result["tuned"]
-    order = list(dict.fromkeys(list(src.start) + list(src.cycle) + list(src.end)))
-    kf = result["keyframes"]
-    width = max(len(k) for k in kf) + 1
-    head = [f"# {name}: derived from {Path(result['gait_file']).name} by `watschel-sim tune --amplitudes` (docs/walk.md).",
-            f"# Keyframes {', '.join(tuned)}: alpha x{am['alpha_scale']:g}, stepp_diff_1 and stepp_diff_2 "
-            f"x{am['step_scale']:g}, hip_z {am['hip_z_offset'] * 1000:+g} mm",
-            f"# (the others, {', '.join(k for k in src.keyframes if k not in tuned)}, as in the source). "
-            "Every candidate passed watschel_ik.inverse (grid IK):",
-            "# unreachable ones were rejected, never clamped.",
-            f"# Search: cross-entropy, seed {s['seed']}, {s['generations']} generations x {s['population']}, elite "
-            f"{s['elite']}, durations [{s['low']:g}, {s['high']:g}] s, alpha_scale {list(s['alpha_scale'])},",
-            f"# step_scale {list(s['step_scale'])}, hip_z_offset {list(s['hip_z_offset'])} m, generation 0 "
-            + (f"around profile '{s['base_profile']}' (log-std {s['local']:g})" if s['local'] > 0 else "log-uniform")
-            + f", foot {s['foot'] or 'default'}.",
-            f"# Score (worst 5 s distance over {len(result['perturbations'])} twins, nominal and friction/mass/servo "
-            f"speed x{1 - s['spread']:g}/x{1 + s['spread']:g}): {sc['score_m'] * 1000:.1f} mm; nominal "
-            f"{sc['nominal_m'] * 1000:.1f} mm in {s['episode_s']:g} s = {sc['nominal_m'] / s['episode_s'] * 100:.2f} cm/s.",
-            f"name: {name}", "keyframes:"]
-    body = [_pose_yaml(k, kf[k], width) for k in src.keyframes]
-    seq = ["", "sequence:", f"  start: [{', '.join(src.start)}]", f"  cycle: [{', '.join(src.cycle)}]",
-           f"  end: [{', '.join(src.end)}]", f"  cycles: {src.cycles}", "", "profiles:"]
-    real = ["  real:", "    note: the source gait's real-robot timing (not tuned for these keyframes)", "    durations:"]
-    real += [f"      {k}: {src.profiles['real'][k]:g}" for k in order]
-    return "\n".join(head + body + seq + real) + "\n" + profile_yaml(profile, result, order)
+    src = load_gait(result.gait_file)
+    am, s, sc = result.amplitudes, result.settings, result.score
+    return "\n".join([
+        f"{name}: derived from {Path(result.gait_file).name} by `watschel-sim tune --amplitudes` (docs/walk.md).",
+        f"Keyframes {', '.join(result.tuned)}: alpha x{am['alpha_scale']:g}, stepp_diff_1 and stepp_diff_2 "
+        f"x{am['step_scale']:g}, hip_z {am['hip_z_offset'] * 1000:+g} mm",
+        f"(the others, {', '.join(k for k in src.keyframes if k not in result.tuned)}, as in the source). "
+        "Every candidate passed watschel_ik.inverse (grid IK):",
+        "unreachable ones were rejected, never clamped.",
+        f"Search: cross-entropy, seed {s.seed}, {s.generations} generations x {s.population}, elite {s.elite}, "
+        f"durations [{s.low:g}, {s.high:g}] s, alpha_scale {list(s.alpha_scale)},",
+        f"step_scale {list(s.step_scale)}, hip_z_offset {list(s.hip_z_offset)} m, generation 0 "
+        + (f"around profile '{s.base_profile}' (log-std {s.local:g})" if s.local > 0 else "log-uniform")
+        + f", foot {s.foot or 'default'}.",
+        f"Score (worst {s.episode_s:g} s distance over {len(result.perturbations)} twins, nominal and friction/mass/"
+        f"servo speed x{1 - s.spread:g}/x{1 + s.spread:g}): {sc.score_m * 1000:.1f} mm; nominal "
+        f"{sc.nominal_m * 1000:.1f} mm in {s.episode_s:g} s = {result.speed_m_s * 100:.2f} cm/s."])
 
 
-def write_tuned_gait(path, result: dict, profile: str = "sim") -> Path:
-    """Write tuned_gait_yaml to a NEW path (never the source gait); the file must load before it is placed."""
-    from watschel_keyframes.gait import load_gait
-
+def write_tuned_gait(path, result: TuneResult, profile: str = "sim") -> Path:
+    """A NEW gait file (never the source gait): the source's keyframes as scaled by the amplitude search, its
+    sequence and 'real' profile, and the found timing as `profile`, with a header saying how it derives."""
     path = Path(path)
-    if path.resolve() == Path(result["gait_file"]).resolve():
+    if path.resolve() == Path(result.gait_file).resolve():
         raise ValueError(f"{path}: the tuned gait must go to a new file, not over its source gait")
-    text = tuned_gait_yaml(result, path.stem, profile)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    g = load_gait(tmp)  # the new file must load, and its keyframes be the searched ones
-    for k, v in result["keyframes"].items():
-        if not np.allclose(g.keyframes[k], v, atol=1e-6):
-            tmp.unlink()
-            raise ValueError(f"{path}: keyframe '{k}' did not round-trip")
-    g.joint_poses()  # and reachable
-    os.replace(tmp, path)
-    return path
-
-
-def speed_of(result: dict) -> float:
-    return result["score"]["nominal_m"] / result["settings"]["episode_s"]
-
-
-def _fmt(x):
-    return f"{x:.3f}" if isinstance(x, float) and math.isfinite(x) else str(x)
+    header = tuned_gait_header(result, path.stem)
+    src = load_gait(result.gait_file)
+    order = _played(src)
+    real = {"note": "the source gait's real-robot timing (not tuned for these keyframes)",
+            "durations": {k: src.profiles["real"][k] for k in order}}
+    tuned = {"note": profile_note(result), "durations": {k: result.durations[k] for k in order if k in result.durations},
+             "tuning": tuning_record(result)}
+    sequence = {"start": list(src.start), "cycle": list(src.cycle), "end": list(src.end), "cycles": src.cycles}
+    return write_gait(path, path.stem, result.keyframes, sequence, {"real": real, profile: tuned}, header=header)

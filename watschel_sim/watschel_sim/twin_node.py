@@ -19,6 +19,7 @@ Parameters  foot (design of config/feet.yaml, '' = default), rate (sim seconds p
 """
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -39,6 +40,7 @@ from watschel_core.names import TOPIC
 from watschel_core.ros import sequence_qos
 from watschel_core.sequence import KeyframeSequence
 
+from .report import Recording, report_recording
 from .twin import Twin
 
 MAX_CATCH_UP = 0.1  # s of wall time one tick catches up at most, so a stalled process never spirals
@@ -141,53 +143,16 @@ class TwinNode(Node):
             self.viewer.sync()
 
     def write_report(self, rec) -> None:
-        """The walk report of one recorded sequence (watschel_sim.walk), announced on walk_report."""
-        import json
-
-        from .twin import Run
-        from .walk import WalkResult, cycle_start_times, summary, walk_metrics, write_report
-
-        run = Run.concat(rec["runs"])
-        seq, gait, profile = rec["seq"], self.report_gait, self.report_profile
-        names, cycle_starts = [f"k{i}" for i in range(len(seq))], np.array([])
-        if gait is not None:
-            n = (len(seq) - len(gait.start) - len(gait.end)) / max(1, len(gait.cycle))
-            expected = gait.order(int(n)) if n == int(n) and n >= 0 else None
-            times = (np.cumsum([gait.profiles[profile][k] for k in expected]) if expected else None)
-            if expected is not None and np.allclose(times, seq.times, atol=1e-6):
-                names, cycle_starts = expected, cycle_start_times(gait, profile, expected)
-            else:
-                self.get_logger().warning(f"the sequence is not gait '{gait.name}' profile '{profile}': "
-                                          "report without cycles or LIP reference")
-                gait = None
-        if gait is None:
-            from watschel_keyframes.gait import Gait
-
-            gait = Gait(name="received", keyframes={}, start=(), cycle=(), end=(), cycles=0, profiles={"received": {}})
-            profile = "received"
-        from .walk import standing_height
-
-        z0 = standing_height(run, float(seq.times[0])) if len(seq) > 1 else rec["com_z"]
-        result = WalkResult(run=run, gait=gait, profile=profile, foot=self.twin.foot, names=names,
-                            key_times=seq.times, cycle_starts=cycle_starts, standing_com_z=z0)
+        """The walk report of one recorded sequence (watschel_sim.report), announced on walk_report."""
+        r = Recording(0, rec["seq"], rec["t0"], rec["com_z"], self.settle, float("inf"), runs=rec["runs"])
         try:
-            result.metrics = walk_metrics(result)
-            if len(cycle_starts) >= 2:
-                from .evaluate import compare_with_lip
-
-                compare_with_lip(result)
-            video = bool(self.get_parameter("video").value)
-            try:
-                files = write_report(result, self.report_dir, video=video)
-            except RuntimeError as e:  # no offscreen GL in this process
-                self.get_logger().warning(f"report without MP4: {e}")
-                files = write_report(result, self.report_dir, video=False)
+            s, notes = report_recording(r, self.report_dir, self.twin.foot, self.report_gait, self.report_profile,
+                                        video=bool(self.get_parameter("video").value))
         except (ValueError, OSError) as e:
             self.get_logger().error(f"could not write the walk report to '{self.report_dir}': {e}")
             return
-        s = summary(result)
-        s["report_dir"] = os.path.abspath(self.report_dir)
-        s["files"] = {k: os.path.basename(v) for k, v in files.items()}
+        for note in notes:
+            self.get_logger().warning(note)
         self.pub_report.publish(String(data=json.dumps(s)))
         self.get_logger().info(f"walk report written to {self.report_dir}: {s['distance_m'] * 100:.2f} cm in "
                                f"{s['duration_s']:.2f} s, fell: {s['fell']}")

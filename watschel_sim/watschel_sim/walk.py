@@ -1,35 +1,37 @@
-"""Walking episodes of the twin: play a gait's timing profile, measure the walk, write the report.
+"""Walking episodes of the twin: play a gait's timing profile, measure the walk.
 
-    from watschel_sim.walk import walk, write_report
+    from watschel_sim.walk import walk
+    from watschel_sim.report import write_report
     result = walk("paper", profile="sim", foot="tpu_mat", duration=5.0)   # the paper's 5 s episode
     result.metrics["distance_m"], result.metrics["fell"]
     write_report(result, "out/walk")    # gcom.csv, summary.json, fig14/15/16 PNGs, walk.mp4
 
 An episode plays the gait's start keyframes, then repeats its cycle (paper, II-E: "the walking gait
 can be repeated"); with `cycles` it also plays the end keyframes and `settle` seconds after them.
-A sequence longer than `sequence.max_keyframes` (config/watschel.yaml) is played as consecutive
-chunks, each starting exactly at the previous chunk's last keyframe, so the servo targets are the
-same as for one long KeyframeSequence. Deterministic: fixed 1 ms timestep, no randomness.
+Episodes last at most MAX_EPISODE_S, checked before anything is built. A sequence longer than
+`sequence.max_keyframes` (config/watschel.yaml) is played as consecutive chunks, each starting
+exactly at the previous chunk's last keyframe, so the servo targets are the same as for one long
+KeyframeSequence. Deterministic: fixed 1 ms timestep, no randomness.
 """
 from __future__ import annotations
 
-import csv
-import json
 import math
-import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
+from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import Gait, gait_path, load_gait
 
+from .evaluate import compare_with_lip, gcom_at
 from .twin import Run, Twin
 
 EPISODE_S = 5.0            # s, the paper's episode (III-B: 8.5 s to 13.5 s of its run)
+MAX_EPISODE_S = 600.0      # s, the longest episode: its 1 ms recording takes about 0.4 MB per second
 PAPER_DISTANCE_M = 0.035   # m travelled by the paper's twin in that episode (0.35 units / 100)
 PAPER_SPEED_M_S = 0.007    # m/s, the paper's walking speed (0.7 cm/s)
+FACTORS = ("friction", "mass", "servo_speed")
 
 
 @dataclass(frozen=True)
@@ -41,14 +43,12 @@ class Perturbation:
     servo_speed: float = 1.0  # the servo's 50 deg/s limit
 
     def __post_init__(self):
-        for k in ("friction", "mass", "servo_speed"):
-            v = getattr(self, k)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"perturbation '{k}' must be a factor > 0, got {v!r}")
+        for k in FACTORS:
+            number(getattr(self, k), f"perturbation '{k}'", low=0, low_open=True)
 
     @property
     def label(self) -> str:
-        parts = [f"{k} x{getattr(self, k):g}" for k in ("friction", "mass", "servo_speed") if getattr(self, k) != 1.0]
+        parts = [f"{k} x{getattr(self, k):g}" for k in FACTORS if getattr(self, k) != 1.0]
         return ", ".join(parts) or "nominal"
 
 
@@ -74,42 +74,51 @@ def perturbed_twin(foot: str | None = None, perturbation: Perturbation | None = 
 
 
 # ---------------------------------------------------------------------- sequences
-def cycle_duration(gait: Gait, profile: str) -> float:
-    d = gait.profiles[profile]
-    return float(sum(d[n] for n in gait.cycle))
+@dataclass(frozen=True)
+class EpisodePlan:
+    """What one episode plays: keyframe names in order, the time each is reached (s), its length (s)."""
+
+    names: list
+    key_times: np.ndarray
+    seconds: float
 
 
-def start_duration(gait: Gait, profile: str) -> float:
-    d = gait.profiles[profile]
-    return float(sum(d[n] for n in gait.start))
+def plan_episode(gait: Gait, profile: str, cycles: int | None = None, duration: float | None = None,
+                 settle: float = 0.0) -> EpisodePlan:
+    """The episode of `gait`: `duration` s of start + repeated cycles (one spare cycle past the window,
+    no end keyframes), else start, `cycles` cycles (default: the file's) and end, then `settle` s.
 
-
-def cycles_for(gait: Gait, profile: str, duration: float) -> int:
-    """Gait cycles needed so that start + cycles cover `duration` seconds."""
-    c = cycle_duration(gait, profile)
-    if not c > 0:
-        raise ValueError(f"{gait.source}: profile '{profile}' has an empty cycle")
-    return max(0, int(math.ceil((duration - start_duration(gait, profile)) / c - 1e-9)))
-
-
-def keyframe_names(gait: Gait, cycles: int, end: bool = True) -> list[str]:
-    names = gait.order(cycles)
-    return names if end else names[:len(names) - len(gait.end)]
+    The length is checked against MAX_EPISODE_S before any list is built (ValueError naming it).
+    """
+    gait.durations(profile)
+    settle = number(settle, "settle", low=0, high=MAX_EPISODE_S)
+    if duration is not None:
+        duration = number(duration, "duration", low=0, low_open=True, high=MAX_EPISODE_S)
+        n = gait.cycles_for(duration, profile) if cycles is None else cycles
+        names = gait.order(n + 1, end=False)
+        return EpisodePlan(names, gait.times(profile, names=names), duration)
+    n = gait.cycles if cycles is None else cycles
+    seconds = gait.duration(profile, n) + settle
+    if seconds > MAX_EPISODE_S:
+        c = gait.cycle_duration(profile)
+        room = (MAX_EPISODE_S - settle - gait.duration(profile, 0)) / c if c > 0 else -1.0
+        bound = f"cycles must be <= {math.floor(room)}" if room >= 0 else "its start and end alone are longer"
+        raise ValueError(f"{gait.source or gait.name}: {n} cycles of profile '{profile}' (settle {settle:g} s) play "
+                         f"{seconds:.6g} s, more than the {MAX_EPISODE_S:g} s an episode may last: {bound}")
+    names = gait.order(n)
+    key_times = gait.times(profile, names=names)
+    return EpisodePlan(names, key_times, float(key_times[-1]) + settle)
 
 
 def chunked_sequences(gait: Gait, profile: str, names: list[str], poses: dict,
                       max_keyframes: int) -> list[KeyframeSequence]:
     """Split the keyframes `names` into KeyframeSequences of at most max_keyframes each."""
-    if profile not in gait.profiles:
-        raise ValueError(f"{gait.source}: no timing profile '{profile}'; have {sorted(gait.profiles)}")
-    if max_keyframes < 1:
-        raise ValueError(f"max_keyframes must be >= 1, got {max_keyframes}")
-    d = gait.profiles[profile]
+    gait.durations(profile)
+    number(max_keyframes, "max_keyframes", low=1, integer=True)
     out = []
     for i in range(0, len(names), max_keyframes):
         part = names[i:i + max_keyframes]
-        times = np.cumsum([d[n] for n in part])
-        out.append(KeyframeSequence(times, np.array([poses[n] for n in part]), names=part))
+        out.append(KeyframeSequence(gait.times(profile, names=part), np.array([poses[n] for n in part]), names=part))
     return out
 
 
@@ -117,7 +126,7 @@ def chunked_sequences(gait: Gait, profile: str, names: list[str], poses: dict,
 @dataclass
 class WalkResult:
     run: Run
-    gait: Gait
+    gait: Gait | None        # None: a sequence of no known gait (twin_node), reported without cycles
     profile: str
     foot: str
     names: list              # keyframe names in playback order
@@ -133,31 +142,18 @@ class WalkResult:
 def play_gait(twin: Twin, gait: Gait, profile: str = "sim", cycles: int | None = None,
               duration: float | None = None, settle: float = 0.0, poses: dict | None = None,
               stop_on_fall: bool = True, chunk: float = 0.25):
-    """Play one episode on `twin` (reset to standing first). Returns (Run, names, key_times).
-
-    duration: play start + repeated cycles for exactly this many seconds (no end keyframes);
-    else `cycles` (default: the gait file's) with the end keyframes and `settle` s after them.
-    """
-    if duration is not None:
-        if not (math.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be > 0 s, got {duration}")
-        n_cycles = cycles_for(gait, profile, duration) if cycles is None else cycles
-        names = keyframe_names(gait, n_cycles + 1, end=False)  # one spare cycle past the window
-        total = duration
-    else:
-        n_cycles = gait.cycles if cycles is None else cycles
-        names = keyframe_names(gait, n_cycles, end=True)
-        total = None
-    if settle < 0:
-        raise ValueError(f"settle must be >= 0 s, got {settle}")
+    """Play one episode (plan_episode) on `twin` (reset to standing first). Returns (Run, names, key_times)."""
+    plan = plan_episode(gait, profile, cycles, duration, settle)
     poses = poses or gait.joint_poses(twin.geometry)
-    seqs = chunked_sequences(gait, profile, names, poses, twin.geometry.max_keyframes)
-    d = gait.profiles[profile]
-    key_times = np.cumsum([d[n] for n in names])
-    if total is None:
-        total = float(key_times[-1]) + settle
+    seqs = chunked_sequences(gait, profile, plan.names, poses, twin.geometry.max_keyframes)
+    return play_chunks(twin, seqs, plan.seconds, stop_on_fall, chunk), plan.names, plan.key_times
+
+
+def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_on_fall: bool = True,
+                chunk: float = 0.25) -> Run:
+    """Play consecutive sequences for `seconds` in all, each from the previous one's last keyframe."""
     dt = twin.model.opt.timestep
-    n_total = int(round(total / dt))
+    n_total = int(round(seconds / dt))
     twin.reset()
     prev = twin.standing.copy()
     runs, done, t_begin = [], 0, twin.time
@@ -181,7 +177,7 @@ def play_gait(twin: Twin, gait: Gait, profile: str = "sim", cycles: int | None =
         prev = seq.positions[-1].copy()
         if runs and (runs[-1].blew_up or (runs[-1].fell and stop_on_fall)):
             break
-    return Run.concat(runs), names, key_times
+    return Run.concat(runs)
 
 
 def walk(gait="paper", profile: str = "sim", foot: str | None = None, cycles: int | None = None,
@@ -189,10 +185,8 @@ def walk(gait="paper", profile: str = "sim", foot: str | None = None, cycles: in
          perturbation: Perturbation | None = None, compare: bool = True) -> WalkResult:
     """One walking episode and its metrics (and, with compare, the LIP reference and comparison)."""
     g = gait if isinstance(gait, Gait) else load_gait(gait_path(gait))
-    if profile not in g.profiles:
-        raise ValueError(f"{g.source}: no timing profile '{profile}'; have {sorted(g.profiles)}")
-    if cycles is not None and (isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 0):
-        raise ValueError(f"cycles must be an integer >= 0, got {cycles!r}")
+    g.durations(profile)
+    plan_episode(g, profile, cycles, duration, settle if duration is None else 0.0)  # bad input fails before a twin
     if twin is None:
         twin = perturbed_twin(foot, perturbation)
     run, names, key_times = play_gait(twin, g, profile, cycles=cycles, duration=duration,
@@ -203,8 +197,6 @@ def walk(gait="paper", profile: str = "sim", foot: str | None = None, cycles: in
                         perturbation=perturbation or Perturbation())
     result.metrics = walk_metrics(result)
     if compare:
-        from .evaluate import compare_with_lip
-
         compare_with_lip(result)
     return result
 
@@ -217,29 +209,19 @@ def standing_height(run: Run, t_first: float) -> float:
 
 def cycle_start_times(gait: Gait, profile: str, names: list[str]) -> np.ndarray:
     """Start times of each played cycle, plus the end of the last full one."""
-    d = gait.profiles[profile]
-    t = np.concatenate([[0.0], np.cumsum([d[n] for n in names])])  # t[i] = start of segment i
+    t = np.concatenate([[0.0], gait.times(profile, names=names)])  # t[i] = start of segment i
     first = gait.cycle[0]
     n_start = len(gait.start)
     starts = [t[i] for i in range(n_start, len(names), len(gait.cycle))
               if names[i] == first and i + len(gait.cycle) <= len(names)
               and names[i:i + len(gait.cycle)] == list(gait.cycle)]
     if starts:
-        starts.append(starts[-1] + cycle_duration(gait, profile))
+        starts.append(starts[-1] + gait.cycle_duration(profile))
     return np.array(starts)
 
 
-def gcom_at(run: Run, t: float) -> np.ndarray:
-    """gCoM (x, y) at time t (s) of the run, linearly interpolated; the run starts at (0-th step) t = dt."""
-    tt = np.concatenate([[0.0], run.time])
-    g0 = run.gcom[:1]
-    gx = np.interp(t, tt, np.concatenate([g0[:, 0], run.gcom[:, 0]]))
-    gy = np.interp(t, tt, np.concatenate([g0[:, 1], run.gcom[:, 1]]))
-    return np.array([gx, gy])
-
-
 def walk_metrics(result: WalkResult) -> dict:
-    run = result.run
+    run, g = result.run, result.gait
     if not len(run.time):
         raise ValueError("empty run")
     duration = run.duration
@@ -248,13 +230,13 @@ def walk_metrics(result: WalkResult) -> dict:
     steps = [float(gcom_at(run, b)[0] - gcom_at(run, a)[0]) for a, b in zip(cs[:-1], cs[1:])]
     both = run.contacts.all(axis=1)
     return {
-        "gait": result.gait.name, "gait_file": result.gait.source, "profile": result.profile,
+        "gait": g.name if g else "received", "gait_file": g.source if g else "", "profile": result.profile,
         "foot": result.foot, "perturbation": result.perturbation.label,
         "distance_m": distance, "duration_s": duration,
         "speed_m_s": distance / duration if duration > 0 else 0.0,
         "fell": bool(run.fell), "fall_time_s": run.fall_time, "blew_up": bool(run.blew_up), "message": run.message,
         "real_time_factor": run.real_time_factor if math.isfinite(run.real_time_factor) else None,
-        "cycles_played": len(steps), "cycle_duration_s": cycle_duration(result.gait, result.profile),
+        "cycles_played": len(steps), "cycle_duration_s": g.cycle_duration(result.profile) if g else None,
         "step_lengths_m": steps,
         "y_drift_m": float(run.gcom[-1, 1] - run.gcom[0, 1]),
         "max_tilt_rad": float(run.tilt.max()),
@@ -263,63 +245,8 @@ def walk_metrics(result: WalkResult) -> dict:
     }
 
 
-# ---------------------------------------------------------------------- report
-CSV_COLUMNS = ["t_s", "gcom_x_m", "gcom_y_m", "com_z_m", "hip_x_m", "hip_y_m", "hip_z_m", "tilt_rad",
-               "right_contact", "left_contact", "lip_x_m", "lip_y_m", "lip_z_m"]
-
-
-def write_csv(result: WalkResult, path) -> Path:
-    run, ref = result.run, result.reference
-    path = Path(path)
-    lip = ref.at(run.time) if ref is not None else np.full((len(run.time), 3), np.nan)
-    tilt = run.tilt
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(CSV_COLUMNS)
-        for k in range(len(run.time)):
-            w.writerow([f"{run.time[k]:.4f}", f"{run.gcom[k, 0]:.6f}", f"{run.gcom[k, 1]:.6f}",
-                        f"{run.com_z[k]:.6f}", *(f"{v:.6f}" for v in run.base_pos[k]), f"{tilt[k]:.5f}",
-                        int(run.contacts[k, 0]), int(run.contacts[k, 1]),
-                        *("" if not np.isfinite(v) else f"{v:.6f}" for v in lip[k])])
-    return path
-
-
-def summary(result: WalkResult) -> dict:
-    out = dict(result.metrics)
-    out["lip_comparison"] = result.comparison
-    return out
-
-
-def write_report(result: WalkResult, out, plots: bool = True, video: bool = True, twin: Twin | None = None,
-                 video_size=(512, 384), fps: float = 20.0) -> dict:
-    """Write gcom.csv, summary.json, fig14_gcom_xy.png, fig15_gcom_y.png, fig16_com_z.png, walk.mp4 to `out`."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    files = {"gcom_csv": str(write_csv(result, out / "gcom.csv"))}
-    if plots:
-        from .plots import write_figures
-
-        files.update(write_figures(result, out))
-    if video:
-        from .render import select_gl
-
-        select_gl()
-        from .render import write_video
-
-        twin = twin or Twin(result.foot)
-        info = write_video(twin, result.run, out / "walk.mp4", None, fps=fps, width=video_size[0],
-                           height=video_size[1])
-        files["mp4"] = info["mp4"]
-    s = summary(result)
-    s["files"] = {k: os.path.basename(v) for k, v in files.items()}
-    with open(out / "summary.json", "w") as f:
-        json.dump(s, f, indent=2)
-    files["summary_json"] = str(out / "summary.json")
-    return files
-
-
 def headline(s: dict) -> str:
-    """One paragraph of the numbers that matter, for the terminal."""
+    """One paragraph of the numbers that matter (from a report's summary), for the terminal."""
     c = s.get("lip_comparison") or {}
     lines = [f"foot {s['foot']}, gait '{s['gait']}' profile '{s['profile']}': "
              f"{s['distance_m'] * 100:.2f} cm in {s['duration_s']:.2f} s = {s['speed_m_s'] * 100:.2f} cm/s "
