@@ -2,33 +2,39 @@
 
 Subscribes  keyframe_sequence (trajectory_msgs/JointTrajectory, transient_local): each new valid
             sequence starts playing at once, from the target held so far; an invalid one is logged
-            and ignored, the current motion continues.
+            and ignored, the current motion continues. A sequence that replaces one still playing is
+            logged with both (keyframes, duration, header stamp/frame_id, publish time) and the
+            publishers on the topic: the last one wins.
 Publishes   joint_states (sensor_msgs/JointState: every hinge joint, mimic ones included; effort of
             the four servos), /clock (rosgraph_msgs/Clock, sim time), gcom (geometry_msgs/PointStamped,
             ground projection of the CoM, z = 0), base_pose (geometry_msgs/PoseStamped, hip centre),
             all stamped with sim time in frame `frame_id`.
             walk_report (std_msgs/String, transient_local: the summary.json of the last walk, when
             report_dir is set).
-Parameters  foot (design of config/feet.yaml, '' = default), rate (sim seconds per wall second,
-            1.0 = real time), publish_rate (Hz), frame_id, viewer (open MuJoCo's passive viewer; only
-            if a display exists); report_dir ('' = none): record each sequence from its start to
-            `settle` s after its end, then write the walk report there (watschel_sim.walk: gcom.csv,
-            summary.json, Figs. 14-16, MP4 when `video` and MUJOCO_GL allow); report_gait and
-            report_profile name the gait and timing profile the sequence was made from, so the report
-            knows its cycles and can lay out the matched LIP reference ('' = metrics only).
+Parameters  (PARAMETERS below; integers are accepted where a number is meant, NaN and inf are not; a
+            bad value at start exits 2, a bad runtime change is refused with the reason and the node
+            keeps its old value)
+            foot (design of config/feet.yaml, '' = default; start only), rate (sim seconds per wall
+            second, 1.0 = real time), publish_rate (Hz), frame_id, viewer (open MuJoCo's passive viewer;
+            only if a display exists; start only); report_dir ('' = none): record each sequence from its
+            start to `settle` s after its end (at most report_max_s s), then write the walk report there
+            (watschel_sim.report: gcom.csv, summary.json, Figs. 14-16, MP4 when `video` and MUJOCO_GL
+            allow); a sequence replaced while it is recorded gets its report in report_dir/run_<n>_replaced;
+            report_gait and report_profile name the gait and timing profile the sequence was made from, so
+            the report knows its cycles and can lay out the matched LIP reference ('' = metrics only).
+            A fall is logged once; one after the recorded window is added to that run's report.
 """
 from __future__ import annotations
 
+import datetime
 import json
 import os
 import sys
 import time
 
-import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped, PoseStamped
-from rclpy.executors import ExternalShutdownException
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -37,13 +43,49 @@ from trajectory_msgs.msg import JointTrajectory
 
 from watschel_core.messages import split_seconds
 from watschel_core.names import TOPIC
-from watschel_core.ros import sequence_qos
+from watschel_core.numbers import number
+from watschel_core.ros import run_node, sequence_qos
 from watschel_core.sequence import KeyframeSequence
+from watschel_keyframes.gait import gait_path, load_gait
 
-from .report import Recording, report_recording
+from .report import Recording, add_late_fall, report_recording
 from .twin import Twin
 
 MAX_CATCH_UP = 0.1  # s of wall time one tick catches up at most, so a stalled process never spirals
+MAX_RATE = 100.0    # sim seconds per wall second: twice what one core reaches (~50x); bounds one tick's steps
+QUEUE = 10          # sequences the subscription keeps until they are taken (sequence_qos() keeps 1)
+
+
+def _text(value, name):
+    if not isinstance(value, str):
+        raise ValueError(f"{name} must be a string, got {value!r}")
+    return value
+
+
+def _flag(value, name):
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
+def _num(**bounds):
+    return lambda value, name: number(value, name, **bounds)
+
+
+# name: (default, check(value, name) -> value, may change at runtime)
+PARAMETERS = {
+    "foot": ("", _text, False),
+    "rate": (1.0, _num(low=0, low_open=True, high=MAX_RATE), True),
+    "publish_rate": (100.0, _num(low=0, low_open=True, high=1000), True),
+    "frame_id": ("world", _text, True),
+    "viewer": (False, _flag, False),
+    "report_dir": ("", _text, True),
+    "report_gait": ("", _text, True),
+    "report_profile": ("sim", _text, True),
+    "settle": (0.5, _num(low=0, high=60), True),
+    "report_max_s": (120.0, _num(low=0, low_open=True, high=600), True),
+    "video": (True, _flag, True),
+}
 
 
 def stamp(t: float) -> Time:
@@ -51,118 +93,199 @@ def stamp(t: float) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
+def describe(seq: KeyframeSequence, msg: JointTrajectory, info: dict | None) -> str:
+    """A sequence as the log names it: size, header stamp and frame_id if set, the publisher's send time."""
+    parts = [f"{len(seq)} keyframes, {seq.duration:.3f} s"]
+    st = msg.header.stamp
+    if st.sec or st.nanosec:
+        parts.append(f"stamp {st.sec}.{st.nanosec:09d}")
+    if msg.header.frame_id:
+        parts.append(f"frame_id '{msg.header.frame_id}'")
+    ts = (info or {}).get("source_timestamp")
+    if ts:
+        parts.append("sent " + datetime.datetime.fromtimestamp(ts / 1e9).strftime("%H:%M:%S.%f"))
+    return ", ".join(parts)
+
+
+def _report_gait(gait: str, profile: str):
+    """The gait a report matches sequences against (None for ''); ValueError naming the parameter."""
+    if not gait:
+        return None
+    g = load_gait(gait_path(gait))  # GaitError (a ValueError) names the file
+    if profile not in g.profiles:
+        raise ValueError(f"parameter 'report_profile': {g.source} has no profile '{profile}'")
+    return g
+
+
 class TwinNode(Node):
     def __init__(self):
         super().__init__("twin_node")
-        self.declare_parameter("foot", "")
-        self.declare_parameter("rate", 1.0)
-        self.declare_parameter("publish_rate", 100.0)
-        self.declare_parameter("frame_id", "world")
-        self.declare_parameter("viewer", False)
-        self.declare_parameter("report_dir", "")
-        self.declare_parameter("report_gait", "")
-        self.declare_parameter("report_profile", "sim")
-        self.declare_parameter("settle", 0.5)
-        self.declare_parameter("video", True)
-        rate = float(self.get_parameter("rate").value)
-        hz = float(self.get_parameter("publish_rate").value)
-        if not (rate > 0 and np.isfinite(rate)):
-            raise ValueError(f"parameter 'rate' must be > 0, got {rate}")
-        if not (0 < hz <= 1000):
-            raise ValueError(f"parameter 'publish_rate' must be in (0, 1000] Hz, got {hz}")
-        self.rate = rate
-        self.report_dir = str(self.get_parameter("report_dir").value)
-        self.settle = float(self.get_parameter("settle").value)
-        if not (self.settle >= 0 and np.isfinite(self.settle)):
-            raise ValueError(f"parameter 'settle' must be >= 0 s, got {self.settle}")
-        self.report_gait = None
-        self.report_profile = str(self.get_parameter("report_profile").value)
-        gait = str(self.get_parameter("report_gait").value)
-        if gait:
-            from watschel_keyframes.gait import gait_path, load_gait
-
-            self.report_gait = load_gait(gait_path(gait))  # ValueError (GaitError) names the file
-            if self.report_profile not in self.report_gait.profiles:
-                raise ValueError(f"parameter 'report_profile': {self.report_gait.source} has no profile "
-                                 f"'{self.report_profile}'")
-        self._rec = None
-        self.frame_id = str(self.get_parameter("frame_id").value)
-        self.twin = Twin(self.get_parameter("foot").value or None)
-        self.viewer = None
-        if self.get_parameter("viewer").value:
-            if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
-                import mujoco.viewer
-
-                self.viewer = mujoco.viewer.launch_passive(self.twin.model, self.twin.data)
-            else:
-                self.get_logger().warning("viewer requested but no display: running headless")
+        for name, (default, _, _) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
+        self.p = self._checked({n: self.get_parameter(n).value for n in PARAMETERS})
+        self.report_gait = _report_gait(self.p["report_gait"], self.p["report_profile"])
+        self.twin = Twin(self.p["foot"] or None)
+        self.viewer = self._viewer() if self.p["viewer"] else None
+        self._rec = None        # the Recording in progress
+        self._reported = None   # the summary of the last report, until the next sequence starts
+        self._playing = None    # (description, twin time it started, duration s) of the last sequence
+        self._count, self._fallen = 0, False
         self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.pub_gcom = self.create_publisher(PointStamped, "gcom", 10)
         self.pub_base = self.create_publisher(PoseStamped, "base_pose", 10)
         self.pub_report = self.create_publisher(String, "walk_report", sequence_qos())
-        self.sub = self.create_subscription(JointTrajectory, TOPIC, self.on_sequence, sequence_qos())
+        queue = sequence_qos()
+        queue.depth = QUEUE  # every publisher's latched sequence arrives and is logged: none is dropped unseen
+        self.sub = self.create_subscription(JointTrajectory, TOPIC, self.on_sequence, queue)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_wall = time.monotonic()
-        self.timer = self.create_timer(1.0 / hz, self.tick)
+        self.timer = self.create_timer(1.0 / self.p["publish_rate"], self.tick)
         self.get_logger().info(f"twin_node ready: foot '{self.twin.foot}', "
-                               f"rate {self.rate}x, timestep {self.twin.model.opt.timestep} s")
+                               f"rate {self.p['rate']}x, timestep {self.twin.model.opt.timestep} s")
 
-    def on_sequence(self, msg: JointTrajectory) -> None:
+    def _viewer(self):
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            self.get_logger().warning("viewer requested but no display: running headless")
+            return None
+        import mujoco.viewer  # only with a display
+
+        return mujoco.viewer.launch_passive(self.twin.model, self.twin.data)
+
+    # ------------------------------------------------------------------ parameters
+    @staticmethod
+    def _checked(values: dict) -> dict:
+        """Every value checked (PARAMETERS); ValueError naming the first bad one and its accepted range."""
+        return {n: PARAMETERS[n][1](v, f"parameter '{n}'") for n, v in values.items()}
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        try:
+            fixed = [p.name for p in params if p.name in PARAMETERS and not PARAMETERS[p.name][2]]
+            if fixed:
+                raise ValueError(f"parameter '{fixed[0]}' is read at start only")
+            new = dict(self.p, **self._checked({p.name: p.value for p in params if p.name in PARAMETERS}))
+            gait = self.report_gait
+            if (new["report_gait"], new["report_profile"]) != (self.p["report_gait"], self.p["report_profile"]):
+                gait = _report_gait(new["report_gait"], new["report_profile"])
+        except ValueError as e:
+            self.get_logger().warning(f"parameter change refused, keeping the old values: {e}")
+            return SetParametersResult(successful=False, reason=str(e))
+        if new["publish_rate"] != self.p["publish_rate"]:
+            self.timer.cancel()
+            self.destroy_timer(self.timer)
+            self.timer = self.create_timer(1.0 / new["publish_rate"], self.tick)
+        self.p, self.report_gait = new, gait
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ sequences
+    def on_sequence(self, msg: JointTrajectory, info: dict) -> None:
+        """A new sequence (info: rclpy's MessageInfo, with the publisher's source_timestamp)."""
         try:
             seq = KeyframeSequence.from_msg(msg)
             self.twin.start(seq)  # validates (limits, order, size)
         except ValueError as e:
             self.get_logger().error(f"invalid keyframe_sequence ignored, current motion continues: {e}")
             return
+        self._count += 1
+        label = f"#{self._count} ({describe(seq, msg, info)})"
+        if self._rec is not None or self._still_playing():
+            self._log_replacement(label)
+        if self._rec is not None:  # its report, up to now, beside the others
+            rec, self._rec = self._rec, None
+            self._write_report(rec, os.path.join(self.p["report_dir"], f"run_{rec.number}_replaced"), label)
+        self._playing, self._reported, self._fallen = (label, self.twin.time, seq.duration), None, False
         self.get_logger().info(f"playing {len(seq)} keyframes ({seq.duration:.3f} s) from sim time "
-                               f"t0 = {self.twin.time:.6f} s")
-        if self.report_dir:
-            self._rec = {"seq": seq, "t0": self.twin.time, "runs": [], "com_z": float(self.twin.sensor("com")[2])}
+                               f"t0 = {self.twin.time:.6f} s: sequence {label}")
+        if self.p["report_dir"]:
+            self._rec = Recording(self._count, seq, self.twin.time, float(self.twin.sensor("com")[2]),
+                                  self.p["settle"], self.p["report_max_s"], label)
 
+    def _still_playing(self) -> bool:
+        """Whether the last sequence had not ended yet (asked before the new one is recorded as playing)."""
+        return self._playing is not None and self.twin.time < self._playing[1] + self._playing[2] - 1e-9
+
+    def _log_replacement(self, label: str) -> None:
+        old, t0, _ = self._playing
+        pubs = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in self.get_publishers_info_by_topic(TOPIC)]
+        self.get_logger().warning(
+            f"sequence {label} replaced sequence {old} {self.twin.time - t0:.3f} s (sim) after it started; "
+            f"{len(pubs)} publisher(s) on {TOPIC}: {', '.join(pubs) or 'none left'}; the last sequence wins")
+
+    # ------------------------------------------------------------------ stepping
     def tick(self) -> None:
         now = time.monotonic()
-        dt = min(now - self._last_wall, MAX_CATCH_UP) * self.rate
+        dt = min(now - self._last_wall, MAX_CATCH_UP) * self.p["rate"]
         self._last_wall = now
-        steps = int(dt / self.twin.model.opt.timestep)
+        step = self.twin.model.opt.timestep
+        steps = int(dt / step)
         if steps > 0:
             rec = self._rec
             if rec is not None:  # stop exactly at the end of the recording
-                left = int(round((rec["t0"] + rec["seq"].duration + self.settle - self.twin.time)
-                                 / self.twin.model.opt.timestep))
-                steps = max(1, min(steps, left))
-            run = self.twin.advance(steps * self.twin.model.opt.timestep)
-            if run.blew_up or run.fell:
-                self.get_logger().warning(run.message + ("; reset to standing" if run.blew_up else ""))
-            if rec is not None:
-                rec["runs"].append(run)
-                if run.blew_up or self.twin.time >= rec["t0"] + rec["seq"].duration + self.settle - 1e-9:
-                    self._rec = None
-                    self.write_report(rec)
+                steps = max(1, min(steps, rec.steps_left(self.twin.time, step)))
+            run = self.twin.advance(steps * step)
+            self._watch(run)
+            if rec is not None and rec.add(run, self.twin.time):
+                self._rec = None
+                self._write_report(rec, self.p["report_dir"])
         self.publish()
         if self.viewer is not None and self.viewer.is_running():
             self.viewer.sync()
 
-    def write_report(self, rec) -> None:
-        """The walk report of one recorded sequence (watschel_sim.report), announced on walk_report."""
-        r = Recording(0, rec["seq"], rec["t0"], rec["com_z"], self.settle, float("inf"), runs=rec["runs"])
+    def _watch(self, run) -> None:
+        """Log a blow-up, and a fall once (not at every tick while the twin lies); a fall after the recorded
+        window of the last report is added to that report."""
+        if run.blew_up:
+            self.get_logger().warning(run.message + "; reset to standing")
+            self._fallen = False
+            return
+        if not run.fell:
+            self._fallen = False
+            return
+        if self._fallen:
+            return
+        self._fallen = True
+        what = f"sequence {self._playing[0]}" if self._playing else "standing, no sequence played yet"
+        self.get_logger().warning(f"{run.message} ({what})")
+        if self._reported is not None and self._rec is None:
+            s = add_late_fall(self._reported, run.fall_time, run.message)
+            self._reported = None
+            self.pub_report.publish(String(data=json.dumps(s)))
+            self.get_logger().warning(f"the fall came after the recorded window of run {s['run']}: its report in "
+                                      f"{s['report_dir']} now says fell: true (fell_after_window)")
+
+    def _write_report(self, rec: Recording, out: str, replaced_by: str = "") -> None:
+        """The walk report of one recording (watschel_sim.report), announced on walk_report (a replaced
+        one's only in the log)."""
+        if not rec.runs:
+            self.get_logger().warning(f"run {rec.number} was replaced before the twin stepped it: nothing to report")
+            return
+        if rec.truncated:
+            self.get_logger().warning(f"run {rec.number}: recorded the first {rec.seconds:g} s only "
+                                      f"(parameter report_max_s) of the {rec.seq.duration:.3f} s sequence")
         try:
-            s, notes = report_recording(r, self.report_dir, self.twin.foot, self.report_gait, self.report_profile,
-                                        video=bool(self.get_parameter("video").value))
+            s, notes = report_recording(rec, out, self.twin.foot, self.report_gait, self.p["report_profile"],
+                                        video=self.p["video"], replaced_by=replaced_by)
         except (ValueError, OSError) as e:
-            self.get_logger().error(f"could not write the walk report to '{self.report_dir}': {e}")
+            self.get_logger().error(f"could not write the walk report of run {rec.number} to '{out}': {e}")
             return
         for note in notes:
             self.get_logger().warning(note)
+        if replaced_by:
+            self.get_logger().warning(f"run {rec.number} was replaced after {s['duration_s']:.2f} s: its report is "
+                                      f"in {out}")
+            return
+        self._reported = s
         self.pub_report.publish(String(data=json.dumps(s)))
-        self.get_logger().info(f"walk report written to {self.report_dir}: {s['distance_m'] * 100:.2f} cm in "
+        self.get_logger().info(f"walk report written to {out}: {s['distance_m'] * 100:.2f} cm in "
                                f"{s['duration_s']:.2f} s, fell: {s['fell']}")
 
     def publish(self) -> None:
         t = self.twin.time
         st = stamp(t)
+        frame = self.p["frame_id"]
         self.pub_clock.publish(Clock(clock=st))
         js = JointState()
-        js.header.stamp, js.header.frame_id = st, self.frame_id
+        js.header.stamp, js.header.frame_id = st, frame
         js.name = list(self.twin.hinge_names)
         js.position = self.twin.hinge_positions().tolist()
         js.velocity = self.twin.hinge_velocities().tolist()
@@ -170,41 +293,29 @@ class TwinNode(Node):
         js.effort = [float(torque.get(n, 0.0)) for n in js.name]
         self.pub_joints.publish(js)
         g = PointStamped()
-        g.header.stamp, g.header.frame_id = st, self.frame_id
+        g.header.stamp, g.header.frame_id = st, frame
         g.point.x, g.point.y = (float(v) for v in self.twin.gcom())
         self.pub_gcom.publish(g)
         p = PoseStamped()
-        p.header.stamp, p.header.frame_id = st, self.frame_id
+        p.header.stamp, p.header.frame_id = st, frame
         pos, quat = self.twin.sensor("base_pos"), self.twin.sensor("base_quat")
         p.pose.position.x, p.pose.position.y, p.pose.position.z = (float(v) for v in pos)
         p.pose.orientation.w, p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z = (
             float(v) for v in quat)
         self.pub_base.publish(p)
 
+    def destroy_node(self):
+        if self.viewer is not None:
+            self.viewer.close()
+        return super().destroy_node()
+
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
     try:
-        node = TwinNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as e:  # bad parameter or config file
+        return run_node(TwinNode, args)
+    except ValueError as e:  # a bad parameter or config file at start
         print(f"twin_node: error: {e}", file=sys.stderr)
         return 2
-    except Exception:
-        if node is not None and not node.context.ok():
-            pass  # SIGTERM shut the context down in the middle of a publish: a clean stop
-        else:
-            raise
-    finally:
-        if node is not None:
-            if node.viewer is not None:
-                node.viewer.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
 
 
 if __name__ == "__main__":
