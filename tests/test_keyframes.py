@@ -187,9 +187,10 @@ def test_sizes_are_checked_before_anything_is_built(geometry):
 
     gait = load_gait("paper")
     t = time.perf_counter()
-    with pytest.raises(GaitError, match=rf"1000000000 cycles play 4000000004 keyframes, more than {geometry.max_keyframes}"):
+    with pytest.raises(GaitError, match=rf"1000000000 cycles play 4000000004 keyframes, more than the "
+                                        rf"{geometry.max_keyframes} one sequence may hold"):
         gait.joint_sequence("real", cycles=10**9)
-    with pytest.raises(GaitError, match="more than 1000000"):
+    with pytest.raises(GaitError, match="more than the 1000000 a playback order may list"):
         gait.order(10**9)
     with pytest.raises(GaitError, match="more than"):
         gait.task_sequence("real", cycles=10**7)

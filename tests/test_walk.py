@@ -204,7 +204,7 @@ def test_feet_study_cli():
 
 
 # ---------------------------------------------------------------------- issue 12: sizes and numbers
-def test_episode_length_is_checked_before_anything_is_built(tmp_path):
+def test_episode_length_is_checked_before_anything_is_built(tmp_path, geometry):
     """12.8: `--cycles 1000000000` (MemoryError) and a 1e6 s segment (hours): one error, at once."""
     gait = load_gait("paper")
     with pytest.raises(ValueError, match=r"1000000000 cycles .* more than the 600 s an episode may last: "
@@ -220,7 +220,7 @@ def test_episode_length_is_checked_before_anything_is_built(tmp_path):
     path.write_text((ROOT / "config" / "gaits" / "paper.yaml").read_text().replace("cycles: 6", "cycles: 1000000000"))
     with pytest.raises(ValueError, match="cycles must be <= "):
         walk(str(path), "sim")
-    with pytest.raises(GaitError, match="more than 100"):  # one sequence: the firmware's capacity
+    with pytest.raises(GaitError, match=f"more than the {geometry.max_keyframes} one sequence may hold"):
         load_gait(path).joint_sequence("sim")
 
 

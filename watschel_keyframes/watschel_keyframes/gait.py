@@ -45,15 +45,17 @@ class Gait:
         n = self._cycles(cycles)
         return len(self.start) + len(self.cycle) * n + (len(self.end) if end else 0)
 
-    def order(self, cycles: int | None = None, end: bool = True, limit: int = MAX_ORDER) -> list[str]:
+    def order(self, cycles: int | None = None, end: bool = True, limit: int = MAX_ORDER,
+              what: str = "a playback order may list") -> list[str]:
         """Keyframe names in playback order: start, cycle x cycles, end (unless end=False).
 
-        GaitError, before anything is built, if that is more than `limit` keyframes.
+        GaitError, before anything is built, if that is more than `limit` keyframes (`what` says whose limit).
         """
         n = self._cycles(cycles)
         count = self.count(n, end)
         if count > limit:
-            raise GaitError(f"{self.source or self.name}: {n} cycles play {count} keyframes, more than {limit}")
+            raise GaitError(f"{self.source or self.name}: {n} cycles play {count} keyframes, more than the {limit} "
+                            f"{what}")
         return list(self.start) + list(self.cycle) * n + (list(self.end) if end else [])
 
     def _cycles(self, cycles) -> int:
@@ -123,7 +125,8 @@ class Gait:
         One sequence: at most `geometry.max_keyframes` keyframes (the firmware's capacity), checked first.
         """
         self.durations(profile)
-        names = self.order(cycles, limit=(geometry or load_geometry()).max_keyframes)
+        names = self.order(cycles, limit=(geometry or load_geometry()).max_keyframes,
+                           what="one sequence may hold (sequence.max_keyframes: the firmware's capacity)")
         poses = np.array([self.keyframes[n] for n in names]).reshape(len(names), 4)
         return self.times(profile, names=names), poses, names
 

@@ -98,11 +98,11 @@ class TuneSettings:
         number(self.workers, "tune: 'workers' (0 = all cores)", low=0, integer=True)
         for k, floor in (("alpha_scale", 0.0), ("step_scale", 0.0), ("hip_z_offset", None)):
             v = getattr(self, k)
-            ok = (isinstance(v, (tuple, list)) and len(v) == 2
-                  and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
-            if not ok or not v[0] <= v[1] or (floor is not None and v[0] <= floor):
-                raise ValueError(f"tune: '{k}' must be two finite numbers low <= high"
-                                 f"{' with low > 0' if floor is not None else ''}, got {v!r}")
+            if not (isinstance(v, (tuple, list)) and len(v) == 2):
+                raise ValueError(f"tune: '{k}' must be two numbers low <= high, got {v!r}")
+            lo, hi = (number(x, f"tune: '{k}'", low=floor, low_open=True) for x in v)
+            if not lo <= hi:
+                raise ValueError(f"tune: '{k}' must be two numbers low <= high, got {v!r}")
         number(self.local, "tune: 'local' (a log-std)", low=0, high=2)
         return self
 
