@@ -141,7 +141,10 @@ def test_amplitude_search_rejections(tmp_path):
             TuneSettings(**kw).validate()
     for args, word in ((["--amplitudes", "--alpha-scale", "1.2", "0.5"], "alpha_scale"),
                        (["--out-gait", str(tmp_path / "x.yaml")], "--out-gait needs --amplitudes"),
-                       (["--amplitudes", "--local", "5"], "local")):
+                       (["--amplitudes", "--local", "5"], "local"),
+                       # a worker whose twin cannot be built: one error, not a pool respawning workers forever
+                       (["--foot", "steel", "--generations", "1", "--population", "1", "--elite", "1", "--check", "0",
+                         "--episode", "0.5"], "unknown foot design 'steel'")):
         p = subprocess.run(CLI + ["tune", "--quiet", "--dry-run"] + args, capture_output=True, text=True, cwd=ROOT,
                            timeout=60)
         assert p.returncode == 2 and word in p.stderr, (args, p.stderr)

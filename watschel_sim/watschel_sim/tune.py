@@ -330,13 +330,18 @@ _W = {}
 
 
 def _init_worker(gait_file: str, foot, perturbations):
-    _W["gait"] = load_gait(gait_file)
-    _W["twins"] = [perturbed_twin(foot, p) for p in perturbations]
-    _W["poses"] = _W["gait"].joint_poses(_W["twins"][0].geometry)
+    try:
+        _W["gait"] = load_gait(gait_file)
+        _W["twins"] = [perturbed_twin(foot, p) for p in perturbations]
+        _W["poses"] = _W["gait"].joint_poses(_W["twins"][0].geometry)
+    except Exception as e:  # raised by the first episode instead: a Pool respawns a worker whose
+        _W["error"] = e     # initializer fails, forever (`tune --foot steel` hung that way)
 
 
 def _episode(task):
     """(durations dict, joint poses dict or None = the gait's, twin index, seconds) -> (distance m, fell)."""
+    if "error" in _W:
+        raise _W["error"]
     durations, poses, k, seconds = task
     g = _W["gait"].with_profile("_candidate", durations)
     run, _, _ = play_gait(_W["twins"][k], g, "_candidate", duration=seconds,
@@ -366,8 +371,12 @@ class Evaluator:
                                         initargs=(self.gait_file, self.foot, self.perturbations))
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.pool.terminate()
+    def __exit__(self, exc_type, exc, tb) -> None:
+        """Workers finish what is queued and exit (a failed episode fails the rest at once); Ctrl-C stops them."""
+        if exc_type is None or issubclass(exc_type, Exception):
+            self.pool.close()
+        else:
+            self.pool.terminate()
         self.pool.join()
 
     def run(self, jobs, seconds: float) -> list[list[tuple[float, bool]]]:
