@@ -16,7 +16,7 @@ import numpy as np
 from mujoco import rollout
 
 from watschel_keyframes.gait import load_gait
-from watschel_sim.model import build_spec, hinge_map, load_twin_config
+from watschel_sim.model import hinge_map, load_spec, load_twin_config
 from watschel_sim.tune import TuneSettings, tune
 from watschel_sim.twin import Twin
 from watschel_sim.walk import walk
@@ -92,7 +92,7 @@ def scaled_spec(length: float, mass: float, scale_gravity: bool) -> mujoco.MjSpe
     difference in the results is numerical. Torques scale with mass x length^2 (x gravity/length when
     gravity is kept, which the paper's servo gains cannot know; we scale them as for similarity).
     """
-    spec = build_spec()
+    spec = load_spec()
     L, M = length, mass
     torque = M * L * L
     for b in spec.bodies:

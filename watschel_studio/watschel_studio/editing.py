@@ -1,36 +1,30 @@
-"""The keyframe studio's state, without any GUI: the current pose both ways through the kinematics,
-an editable copy of a gait file with undo/redo, a comment-preserving YAML save, and the robot's
-drawing geometry (URDF forward kinematics, gCoM, support lines of the feet).
+"""The keyframe studio's editing state, without any GUI: the current pose both ways through the
+kinematics (PoseState), and a gait file being edited with undo/redo and a validated,
+comment-preserving save (GaitDocument).
 
-Everything here is plain Python (numpy, ruamel.yaml, yourdfpy) and is tested without a browser;
-`app.py` only wires it to viser widgets.
+Everything here is plain Python (numpy; the YAML through watschel_keyframes.gaitfile, the one gait-file
+writer) and is tested without a browser; `app.py` only wires it to viser widgets, `body.py` draws the robot.
 """
 from __future__ import annotations
 
 import copy
 import math
 import os
-import tempfile
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 
 import numpy as np
-from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
-from ruamel.yaml.error import YAMLError
 
-from watschel_core.config import ConfigError, Geometry, ServoCalibration, load_geometry, load_servos
+from watschel_core.config import Geometry, ServoCalibration, load_geometry, load_servos
 from watschel_core.names import JOINT_NAMES, POSE_NAMES
 from watschel_core.sequence import KeyframeSequence, SequenceError
 from watschel_ik.kinematics import UnreachableError, forward, inverse
 from watschel_keyframes.gait import Gait, GaitError, gait_path, load_gait
+from watschel_keyframes.gaitfile import DECIMALS, IK_METHOD, flow, number_value, read_document, save_document
 
 SECTIONS = ("start", "cycle", "end")
 """The three parts of a gait's sequence, played start once, cycle `cycles` times, end once."""
 JOINT_SYMBOLS = ("δ11", "δ12", "δ21", "δ22")
-IK_METHOD = "grid"  # the paper's pulse-grid search (eqs. 6-11), what joint_sequence() sends
-DECIMALS = 6  # saved IK variables are rounded to 1 µm / 1 µrad, far below one servo pulse
 
 
 class StudioError(ValueError):
@@ -154,11 +148,10 @@ class GaitDocument:
             gait = load_gait(self.path)
         except GaitError as e:
             raise StudioError(f"cannot open gait: {e}") from None
-        self._yaml = _round_trip_yaml()
-        try:
-            self._doc = self._yaml.load(self.path.read_text())
-        except (OSError, YAMLError) as e:  # load_gait read it a moment ago: only a race gets here
-            raise StudioError(f"cannot open gait: {self.path}: {e}") from None
+        try:  # the round-trip document the save writes the draft into; its text keeps untouched lines
+            self._text, self._doc = read_document(self.path)
+        except GaitError as e:  # load_gait read it a moment ago: only a race gets here
+            raise StudioError(f"cannot open gait: {e}") from None
         self.name = gait.name
         self.draft = Draft.from_gait(gait)
         self.saved = self.draft.copy()
@@ -407,24 +400,20 @@ class GaitDocument:
         for k in [k for k in kfs if k not in d.keyframes]:
             del kfs[k]
         for i, (k, pose) in enumerate(d.keyframes.items()):
-            values = {v: _number(x) for v, x in zip(POSE_NAMES, pose)}
+            values = {v: number_value(x) for v, x in zip(POSE_NAMES, pose)}
             if k in kfs and isinstance(kfs[k], dict):
                 for v, x in values.items():
                     if kfs[k].get(v) != x:
                         kfs[k][v] = x
             else:
-                m = CommentedMap(values)
-                m.fa.set_flow_style()
-                kfs.insert(min(i, len(kfs)), k, m)
+                kfs.insert(min(i, len(kfs)), k, flow(values))
         # file order = draft order (only new keys were inserted; deletions keep the rest in order)
         seq = doc["sequence"]
         for s in SECTIONS:
             if s in seq and isinstance(seq[s], list):
                 seq[s][:] = d.sections[s]
             elif d.sections[s] or s in seq:
-                new = CommentedSeq(d.sections[s])
-                new.fa.set_flow_style()
-                seq[s] = new
+                seq[s] = flow(d.sections[s])
         seq["cycles"] = d.cycles
         for p, durs in d.durations.items():
             target = doc["profiles"][p]["durations"]
@@ -432,212 +421,24 @@ class GaitDocument:
                 del target[k]
             for k, v in durs.items():
                 if target.get(k) != v:
-                    target[k] = _number(v)
+                    target[k] = number_value(v)
         return doc
 
     def save(self, path: str | os.PathLike | None = None) -> Path:
         """Write the draft to `path` (default: the file it came from), validated before it replaces anything.
 
-        The YAML goes to a temporary file beside the target; load_gait() and every profile's
-        joint_sequence() must accept it, else StudioError (the target file is untouched).
+        watschel_keyframes.gaitfile.save_document writes the YAML to a temporary file beside the
+        target; load_gait() and every profile's joint_sequence() must accept it, else StudioError (the
+        target file is untouched). Lines the edits did not touch keep their bytes.
         """
         target = Path(path) if path is not None else self.path
-        if target.suffix not in (".yaml", ".yml"):
-            raise StudioError(f"save: {target}: a gait file must end in .yaml or .yml")
-        if not target.parent.is_dir():
-            raise StudioError(f"save: {target.parent} is not a directory")
         doc = self._updated_doc()
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".yaml", dir=target.parent)
-        tmp = Path(tmp)
         try:
-            with os.fdopen(fd, "w") as f:
-                self._yaml.dump(doc, f)
-            try:
-                gait = load_gait(tmp)
-                for p in gait.profiles:
-                    gait.joint_sequence(p, geometry=self.geometry, method=IK_METHOD, servos=self.servos)
-            except (GaitError, SequenceError, UnreachableError, ConfigError) as e:
-                raise StudioError(f"not saved, {target} unchanged: " + str(e).replace(str(tmp), str(target))) from None
-            if target.exists():
-                os.chmod(tmp, target.stat().st_mode & 0o7777)
-            os.replace(tmp, target)
-        except OSError as e:
-            raise StudioError(f"not saved: {target}: {e.strerror or e}") from None
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-        self._doc = doc
+            text = save_document(target, doc, self._text, geometry=self.geometry, method=IK_METHOD,
+                                 servos=self.servos)
+        except GaitError as e:
+            raise StudioError(str(e)) from None
+        self._text, self._doc = text, doc
         self.path = target
         self.saved = self.draft.copy()
         return target
-
-
-def _represent_float(representer, value: float):
-    """Floats in plain decimal notation: YAML 1.1 readers (PyYAML, load_gait) take '1e-05' for a string."""
-    text = repr(float(value))
-    if "e" in text or "E" in text:
-        text = f"{value:.{DECIMALS + 3}f}".rstrip("0")
-        text += "0" if text.endswith(".") else ""
-    return representer.represent_scalar("tag:yaml.org,2002:float", text)
-
-
-def _round_trip_yaml() -> YAML:
-    y = YAML()  # round-trip: comments, key order, flow style and unknown keys survive
-    y.preserve_quotes = True
-    y.width = 120
-    y.indent(mapping=2, sequence=4, offset=2)
-    y.representer.add_representer(float, _represent_float)
-    return y
-
-
-def _number(x: float):
-    """A float as it should appear in YAML: rounded, and -0.0 written as 0.0."""
-    v = round(float(x), DECIMALS)
-    return 0.0 if v == 0 else v
-
-
-# ----------------------------------------------------------------------------- robot drawing geometry
-def default_urdf() -> Path:
-    """$WATSCHEL_URDF, else watschel.urdf in the robot description folder (watschel_sim.description)."""
-    env = os.environ.get("WATSCHEL_URDF")
-    if env:
-        return Path(env)
-    from watschel_sim.description import description_dir
-
-    try:
-        return description_dir() / "watschel.urdf"
-    except ConfigError as e:
-        raise StudioError(f"cannot find urdf/watschel.urdf (set WATSCHEL_URDF): {e}") from None
-
-
-def rot_x(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def quat_to_matrix(wxyz) -> np.ndarray:
-    w, x, y, z = np.asarray(wxyz, float) / np.linalg.norm(wxyz)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-def matrix_to_quat(r: np.ndarray) -> np.ndarray:
-    """wxyz of a rotation matrix (Shepperd's method)."""
-    m = np.asarray(r, float)
-    t = np.trace(m)
-    if t > 0:
-        s = 2 * math.sqrt(1 + t)
-        q = [s / 4, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2 * math.sqrt(1 + m[i, i] - m[j, j] - m[k, k])
-        q = [0.0] * 4
-        q[0] = (m[k, j] - m[j, k]) / s
-        q[1 + i] = s / 4
-        q[1 + j] = (m[j, i] + m[i, j]) / s
-        q[1 + k] = (m[k, i] + m[i, k]) / s
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
-
-
-@dataclass
-class BodyFrame:
-    """Where everything is for one robot state, world frame (x forward, y left, z up), metres."""
-
-    base_rotation: np.ndarray   # (3, 3) hip frame
-    base_position: np.ndarray   # (3,) hip centre
-    com: np.ndarray             # (3,) whole-body centre of mass
-    support: list               # per foot touching the floor: (2, 3) ends of its contact line
-    feet_low: np.ndarray        # (2,) lowest sole point z of the right, left foot
-    feet: np.ndarray            # (2, 3) right, left ankle (end of the lower link, foot link origin)
-
-    @property
-    def gcom(self) -> np.ndarray:
-        """Ground projection of the CoM (x, y)."""
-        return self.com[:2].copy()
-
-    @property
-    def base_wxyz(self) -> np.ndarray:
-        return matrix_to_quat(self.base_rotation)
-
-
-class RobotBody:
-    """Forward kinematics of urdf/watschel.urdf (yourdfpy, mimic joints included) for drawing.
-
-    `stand(joints, alpha)` places the hip as the kinematic model does: hip bar rolled by alpha about
-    x (paper eq. 4), the middle between the two ankles above the origin, lowest sole point on the
-    floor (z = 0).
-    """
-
-    CONTACT_TOL = 0.0005  # m: sole points this close to the floor form the contact line
-
-    def __init__(self, urdf_path: str | os.PathLike | None = None):
-        import yourdfpy
-
-        self.path = Path(urdf_path) if urdf_path is not None else default_urdf()
-        try:
-            self.urdf = yourdfpy.URDF.load(self.path, build_scene_graph=True, load_meshes=True,
-                                           filename_handler=partial(yourdfpy.filename_handler_magic,
-                                                                    dir=self.path.parent))
-        except Exception as e:  # yourdfpy raises many kinds for a broken file
-            raise StudioError(f"cannot load URDF {self.path}: {e}") from None
-        names = list(self.urdf.actuated_joint_names)
-        missing = [n for n in JOINT_NAMES if n not in names]
-        if missing:
-            raise StudioError(f"{self.path}: actuated joint(s) {missing} missing; have {names}")
-        self._order = [names.index(n) for n in JOINT_NAMES]
-        self._ncfg = len(names)
-        self.links = [(lk.name, float(lk.inertial.mass), np.asarray(lk.inertial.origin, float)[:3, 3])
-                      for lk in self.urdf.robot.links if lk.inertial is not None and lk.inertial.mass]
-        self.mass = sum(m for _, m, _ in self.links)
-        self.foot_links = ("right_foot", "left_foot")
-        parents = self.urdf.scene.graph.transforms.parents
-        self._sole = {}
-        for foot in self.foot_links:
-            pts = []
-            for geom, parent in parents.items():
-                if parent == foot and geom in self.urdf.scene.geometry:
-                    t = self.urdf.get_transform(geom, foot)
-                    v = np.asarray(self.urdf.scene.geometry[geom].vertices, float)
-                    pts.append(v @ t[:3, :3].T + t[:3, 3])
-            if not pts:
-                raise StudioError(f"{self.path}: link '{foot}' has no visual mesh to find its sole")
-            self._sole[foot] = np.concatenate(pts)
-
-    def cfg(self, joints) -> np.ndarray:
-        c = np.zeros(self._ncfg)
-        c[self._order] = np.asarray(joints, float).reshape(4)
-        return c
-
-    def frame(self, joints, rotation, position) -> BodyFrame:
-        """Everything in world coordinates for joint angles and a hip placement."""
-        self.urdf.update_cfg(self.cfg(joints))
-        rotation, position = np.asarray(rotation, float), np.asarray(position, float)
-        com = np.zeros(3)
-        for link, m, c in self.links:
-            t = self.urdf.get_transform(link)
-            com += m * (rotation @ (t[:3, :3] @ c + t[:3, 3]) + position)
-        com /= self.mass
-        support, low, ankles = [], [], []
-        for foot in self.foot_links:
-            t = self.urdf.get_transform(foot)
-            ankles.append(rotation @ t[:3, 3] + position)
-            w = (self._sole[foot] @ t[:3, :3].T + t[:3, 3]) @ rotation.T + position
-            zmin = float(w[:, 2].min())
-            low.append(zmin)
-            if zmin < self.CONTACT_TOL:
-                line = w[w[:, 2] < zmin + self.CONTACT_TOL]
-                y = float(line[:, 1].mean())  # the line along x through the touching sole points
-                support.append(np.array([[line[:, 0].min(), y, 0.0], [line[:, 0].max(), y, 0.0]]))
-        return BodyFrame(rotation, position, com, support, np.array(low), np.array(ankles))
-
-    def stand(self, joints, alpha: float | None = None, geometry: Geometry | None = None) -> BodyFrame:
-        """The kinematic model's placement: hip rolled by alpha (from FK if None), soles on the floor."""
-        if alpha is None:
-            alpha = float(forward(joints, geometry or load_geometry())[1])  # eq. (4)
-        r = rot_x(alpha)
-        f = self.frame(joints, r, np.zeros(3))
-        mid = f.feet.mean(axis=0)
-        return self.frame(joints, r, np.array([-mid[0], -mid[1], -float(f.feet_low.min())]))
