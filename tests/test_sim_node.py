@@ -97,9 +97,9 @@ def test_twin_node_rejects_bad_parameters(start_node):
     for value, message in (("-1", "parameter 'rate' must be in (0, 100], got -1"),
                            ("-1.0", "parameter 'rate' must be in (0, 100], got -1.0"),
                            ("1e9", "parameter 'rate' must be in (0, 100], got 1000000000.0"),
-                           (".nan", "parameter 'rate' must be a finite number, got nan"),
-                           (".inf", "parameter 'rate' must be a finite number, got inf"),
-                           ("fast", "parameter 'rate' must be a finite number, got 'fast'")):
+                           (".nan", "parameter 'rate' must be a finite number in (0, 100], got nan"),
+                           (".inf", "parameter 'rate' must be a finite number in (0, 100], got inf"),
+                           ("fast", "parameter 'rate' must be a finite number in (0, 100], got 'fast'")):
         proc = start_node("watschel_sim.twin_node", {"rate": value})
         assert proc.proc.wait(30) == 2, (value, proc.output())
         out = proc.output()
@@ -115,8 +115,10 @@ def test_twin_node_rejects_bad_parameters(start_node):
 
 def _set(node, ex, name, value):
     """Set one twin_node parameter at runtime (the set_parameters service): the SetParametersResult."""
-    kind = {int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE}[type(value)]
-    v = ParameterValue(type=kind, **({"integer_value": value} if isinstance(value, int) else {"double_value": value}))
+    kind, field = {int: (ParameterType.PARAMETER_INTEGER, "integer_value"),
+                   float: (ParameterType.PARAMETER_DOUBLE, "double_value"),
+                   str: (ParameterType.PARAMETER_STRING, "string_value")}[type(value)]
+    v = ParameterValue(type=kind, **{field: value})
     cli = node.create_client(SetParameters, "/twin_node/set_parameters")
     assert cli.wait_for_service(timeout_sec=20)
     fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=v)]))
@@ -139,14 +141,16 @@ def test_twin_node_integer_rate_and_refused_runtime_changes(start_node, ros_node
     node, _, ex = ros_node
     proc = start_node("watschel_sim.twin_node", {"rate": "2"})
     assert proc.wait_for_output("twin_node ready", 30) and "rate 2.0x" in proc.output(), proc.output()
-    for value, reason in ((-1, "must be in (0, 100], got -1"), (float("nan"), "must be a finite number, got nan"),
+    for value, reason in ((-1, "must be in (0, 100], got -1"), (float("nan"), "must be a finite number in (0, 100], got nan"),
                           (1e9, "must be in (0, 100]")):
         r = _set(node, ex, "rate", value)
         assert not r.successful and "parameter 'rate'" in r.reason and reason in r.reason, (value, r.reason)
     assert _get(node, ex, "rate") == 2
     r = _set(node, ex, "foot", 1)
-    assert not r.successful and "read at start only" in r.reason
-    assert proc.wait_for_output("parameter change refused, keeping the old values", 10)
+    assert not r.successful and "parameter 'foot' must be a string, got 1" in r.reason
+    r = _set(node, ex, "foot", "tpu_table")
+    assert not r.successful and "parameter 'foot' is read at start only" in r.reason
+    assert proc.wait_for_output("rejected parameter change", 10)
     assert proc.proc.poll() is None
     r = _set(node, ex, "rate", 3)
     assert r.successful and _get(node, ex, "rate") == 3
@@ -226,6 +230,7 @@ def test_twin_node_reports_a_replaced_sequence_and_names_both_publishers(start_n
     pub_a = node.create_publisher(JointTrajectory, TOPIC, sequence_qos())
     pub_b = other.create_publisher(JointTrajectory, TOPIC, sequence_qos())
     assert spin_for(ex, lambda: pub_a.get_subscription_count() > 0 and pub_b.get_subscription_count() > 0, 30)
+    spin_for(ex, lambda: False, 1.0)  # the twin's graph learns the publishers' node names a little later
     stand = standing_joints()
     long = KeyframeSequence([0.5, 3.0], [stand, stand])
     pub_a.publish(long.to_msg(frame_id="from_a"))

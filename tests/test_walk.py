@@ -67,17 +67,23 @@ def test_the_real_robot_timing_walks_less_in_the_twin():
 
 
 def test_chunked_playback_equals_one_sequence(geometry):
-    """Sequences over max_keyframes play as chunks that start at the previous chunk's last keyframe."""
+    """Sequences over max_keyframes play as chunks, each from the previous chunk's last keyframe: with
+    continuous targets exactly as one long sequence; with the firmware's frames each chunk is a new PLAY
+    that starts at the next servo frame, so the chunked walk differs only by those waits (under 20 ms each)."""
     gait = load_gait("paper")
-    one = play_gait(Twin(), gait, "sim", cycles=3, settle=0.2)[0]
     small = dataclasses.replace(geometry, max_keyframes=5)
-    twin = Twin(geometry=small)
     names = gait.order(3)
     assert len(chunked_sequences(gait, "sim", names, gait.joint_poses(geometry), 5)) == 4
-    chunked = play_gait(twin, gait, "sim", cycles=3, settle=0.2)[0]
-    np.testing.assert_allclose(chunked.target, one.target, atol=1e-12)
-    np.testing.assert_allclose(chunked.gcom, one.gcom, atol=1e-9)
-    np.testing.assert_allclose(chunked.time, one.time, atol=1e-9)
+    for targets in ("continuous", "frames"):
+        one = play_gait(Twin(targets=targets), gait, "sim", cycles=3, settle=0.2)[0]
+        chunked = play_gait(Twin(geometry=small, targets=targets), gait, "sim", cycles=3, settle=0.2)[0]
+        np.testing.assert_allclose(chunked.time, one.time, atol=1e-9)
+        if targets == "continuous":
+            np.testing.assert_allclose(chunked.target, one.target, atol=1e-12)
+            np.testing.assert_allclose(chunked.gcom, one.gcom, atol=1e-9)
+        else:
+            np.testing.assert_array_equal(chunked.target[-1], one.target[-1])  # it ends where the gait ends
+            assert np.abs(chunked.gcom - one.gcom).max() < 0.005
 
 
 def test_lip_reference_is_matched_to_the_gait(episode, geometry):
@@ -148,7 +154,7 @@ def test_walk_cli_json_and_report(tmp_path):
 
 
 def test_walk_cli_rejects_bad_arguments(tmp_path):
-    for args, message in ((["--cycles", "-1"], "--cycles must be >= 0, got -1"),
+    for args, message in ((["--cycles", "-1"], "argument --cycles: must be an integer >= 0, got -1"),
                           (["--feet", "steel"], "unknown foot design 'steel'"),
                           (["--profile", "fast"], "no timing profile 'fast'"),
                           (["--gait", str(tmp_path / "nope.yaml")], "nope.yaml")):
@@ -156,7 +162,7 @@ def test_walk_cli_rejects_bad_arguments(tmp_path):
                            text=True, cwd=ROOT, timeout=60)
         assert p.returncode == 2 and message in p.stderr, (args, p.stderr)
     p = subprocess.run(CLI + ["walk", "--duration", "0"], capture_output=True, text=True, cwd=ROOT, timeout=60)
-    assert p.returncode == 2 and p.stderr == "watschel-sim walk: error: --duration must be > 0, got 0.0\n"
+    assert p.returncode == 2 and p.stderr == "watschel-sim walk: error: argument --duration: must be > 0 s, got 0.0\n"
 
 
 def test_committed_sim_profile_records_its_tuning(episode):
@@ -166,8 +172,12 @@ def test_committed_sim_profile_records_its_tuning(episode):
     for key in ("method", "perturbations", "score_m", "nominal_distance_m", "episode_s", "check_s"):
         assert key in t, key
     assert t["nominal_distance_m"] >= PAPER_DISTANCE_M and t["score_m"] > 0
-    # the record is what the twin does with it (2 mm: other CPUs may round differently)
-    assert episode.metrics["distance_m"] == pytest.approx(t["nominal_distance_m"], abs=0.002)
+    # the record is what the twin it was tuned in does with it (servo targets sample(t) every step, before the
+    # twin played the firmware's frames; 2 mm: other CPUs may round differently) ...
+    continuous = walk("paper", "sim", duration=EPISODE_S, twin=perturbed_twin(targets="continuous"), compare=False)
+    assert continuous.metrics["distance_m"] == pytest.approx(t["nominal_distance_m"], abs=0.002)
+    # ... and the frame-playing twin, what the robot gets, walks within 5 % of it
+    assert episode.metrics["distance_m"] == pytest.approx(t["nominal_distance_m"], rel=0.05)
     assert gait.keyframes.keys() == load_gait("paper").keyframes.keys()
     assert sim["durations"] != gait.raw["profiles"]["real"]["durations"]  # the twin's timing differs (II-F)
 
@@ -213,7 +223,7 @@ def test_episode_length_is_checked_before_anything_is_built(tmp_path, geometry):
     slow = gait.with_profile("slow", dict(gait.profiles["real"], stand_up=1e6))
     with pytest.raises(ValueError, match="its start and end alone are longer"):
         plan_episode(slow, "slow", cycles=0)
-    with pytest.raises(ValueError, match="settle must be a finite number, got inf"):
+    with pytest.raises(ValueError, match=r"settle must be a finite number in \[0, 600\], got inf"):
         walk("paper", "sim", cycles=1, settle=float("inf"))
     assert plan_episode(gait, "sim", duration=MAX_EPISODE_S).seconds == MAX_EPISODE_S
     path = tmp_path / "big.yaml"
@@ -234,20 +244,29 @@ def test_cli_numbers_get_one_line_naming_the_option(tmp_path):
     big.write_text((ROOT / "config" / "gaits" / "paper.yaml").read_text().replace("stand_up: 0.3", "stand_up: 1000000"))
     out = ["--out", str(tmp_path / "x")]
     for args, message in (
-            (["walk", "--no-video", "--settle", "inf"], "--settle must be a finite number, got inf"),
-            (["walk", "--no-video", "--settle", "nan"], "--settle must be a finite number, got nan"),
-            (["walk", "--no-video", "--settle", "-1"], "--settle must be >= 0, got -1.0"),
-            (["walk", "--no-video", "--duration", "1e9"], r"--duration must be in (0, 600], got 1000000000.0"),
-            (["walk", "--no-video", "--cycles", "1000000000"], "cycles must be <= 2226"),
-            (["walk", "--no-video", "--cycles", "1.5"], "--cycles must be an integer >= 0, got '1.5'"),
+            (["walk", "--no-video", "--settle", "inf"], "argument --settle: must be a finite number >= 0 s, got inf"),
+            (["walk", "--no-video", "--settle", "nan"], "argument --settle: must be a finite number >= 0 s, got nan"),
+            (["walk", "--no-video", "--settle", "-1"], "argument --settle: must be >= 0 s, got -1.0"),
+            (["walk", "--no-video", "--settle", "1e9"], "argument --settle: must be in [0, 600] s, got 1000000000.0"),
+            (["walk", "--no-video", "--duration", "1e9"], "argument --duration: must be in (0, 600] s, got 1000000000.0"),
+            (["walk", "--no-video", "--cycles", "1000000000"], "argument --cycles: " + str(ROOT / "config/gaits/paper.yaml")
+             + ": 1000000000 cycles of profile 'sim' (settle 0.5 s) play 2.69e+08 s, more than the 600 s an episode "
+               "may last: cycles must be <= 2226"),
+            (["walk", "--no-video", "--cycles", "9" * 400], "about 1e399 cycles"),
+            (["walk", "--no-video", "--cycles", "1.5"], "argument --cycles: must be an integer >= 0, got '1.5'"),
             (["walk", "--no-video", "--cycles", "0", "--gait", str(big), "--profile", "real"], "more than the 600 s"),
-            (["render", "--fps", "nan"], "--fps must be a finite number, got nan"),
-            (["render", "--fps", "1000"], "--fps must be in (0, 240], got 1000.0"),
-            (["render", "--stand", "nan"], "--stand must be a finite number, got nan"),
-            (["render", "--width", "8"], "--width must be >= 16, got 8"),
-            (["tune", "--dry-run", "--episode", "inf"], "--episode must be a finite number, got inf"),
-            (["feet", "--check", "nan"], "--check must be a finite number, got nan")):
-        p = _cli(args + (out if args[0] == "walk" else []))
+            (["walk", "--no-video", "--out", "/proc/x"], "argument --out: cannot write into /proc/x"),
+            (["render", "--fps", "nan"], "argument --fps: must be a finite number in (0, 240], got nan"),
+            (["render", "--fps", "1000"], "argument --fps: must be in (0, 240], got 1000.0"),
+            (["render", "--stand", "nan"], "argument --stand: must be a finite number >= 0 s, got nan"),
+            (["render", "--stand", "1e300"], "argument --stand: must be in [0, 600] s, got 1e+300"),
+            (["render", "--width", "8"], "argument --width: must be an integer >= 16, got 8"),
+            (["render", "--out", "/proc/x.mp4"], "argument --out: cannot write /proc/x.mp4"),
+            (["tune", "--dry-run", "--episode", "inf"], "argument --episode: must be a finite number > 0 s, got inf"),
+            (["tune", "--dry-run", "--generations", "1000000000"], "'generations' must be an integer in [1, 1000]"),
+            (["feet", "--check", "nan"], "argument --check: must be a finite number >= 0 s, got nan"),
+            (["feet", "--duration", "1e300"], "argument --duration: must be in (0, 600] s, got 1e+300")):
+        p = _cli(args + (out if args[0] == "walk" and "--out" not in args else []))
         lines = p.stderr.splitlines()
         assert p.returncode == 2 and len(lines) == 1 and message in lines[0], (args, p.stderr)
         assert lines[0].startswith(f"watschel-sim {args[0]}: error: "), lines

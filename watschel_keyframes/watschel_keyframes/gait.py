@@ -96,8 +96,11 @@ class Gait:
     def duration(self, profile: str, cycles: int | None = None, end: bool = True) -> float:
         """Seconds the playback order with `cycles` takes, computed without building it."""
         n = self._cycles(cycles)
-        return (self.start_duration(profile) + n * self.cycle_duration(profile)
-                + (self.end_duration(profile) if end else 0.0))
+        try:
+            repeated = n * self.cycle_duration(profile)
+        except OverflowError:  # more cycles than a float holds
+            repeated = math.inf
+        return self.start_duration(profile) + repeated + (self.end_duration(profile) if end else 0.0)
 
     def cycles_for(self, duration: float, profile: str) -> int:
         """Cycles needed so that the start and the cycles cover `duration` s (0 if the start alone does)."""

@@ -9,17 +9,19 @@ To add a subcommand (`walk`, `tune`, ...): write `def add_<name>(sub)` that crea
 `sub.add_parser(...)` and sets `func=` to a function(args) -> int, and append it to SUBCOMMANDS.
 Modules that import mujoco are imported inside the functions: MuJoCo picks its GL backend when it is first
 imported, so `render.select_gl()` must run before (render itself imports mujoco only when it draws).
+Every bad option is one line naming it, exit 2 (watschel_core.cli), and is refused before anything runs.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import re
 import sys
+import tempfile
 from pathlib import Path
 
-from watschel_core.numbers import number, range_text
+from watschel_core.cli import Parser, option
+from watschel_core.numbers import number
 from watschel_keyframes.gait import gait_path, load_gait
 from watschel_keyframes.gaitfile import block, dump
 
@@ -28,27 +30,36 @@ from .render import select_gl, write_video
 MAX_FPS = 240.0  # frames per second of a rendered video (4 physics steps a frame)
 
 
-class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors ("watschel-sim walk: error: --settle must be ..."), exit 2."""
-
-    def error(self, message):
-        message = re.sub(r"^argument ([^:]+): \1 ", r"\1 ", message)  # "argument --x: --x must" -> "--x must"
-        self.exit(2, f"{self.prog}: error: {message}\n")
+def bad(opt: str, reason) -> ValueError:
+    """The error of an option refused after parsing, worded as argparse's: 'argument --x: <reason>'."""
+    return ValueError(f"argument {opt}: {' '.join(str(reason).split())}")
 
 
-def num(name: str, integer: bool = False, **bounds):
-    """An argparse type: a finite number (an integer with integer=True) in the range, else one clear line."""
-    def conv(text):
-        try:
-            value = int(text) if integer else float(text)
-        except ValueError:
-            what = "an integer" if integer else "a number"
-            raise argparse.ArgumentTypeError(f"{name} must be {what} {range_text(**bounds)}, got {text!r}") from None
-        try:
-            return number(value, name, integer=integer, **bounds)
-        except ValueError as e:
-            raise argparse.ArgumentTypeError(str(e)) from None
-    return conv
+def bounded(value, opt: str, **bounds):
+    """number() for an option whose bound needs a module that imports mujoco (so not in its argparse type)."""
+    return number(value, f"argument {opt}:", **bounds)
+
+
+def writable_file(path: str, opt: str) -> None:
+    """Refuse `path` unless a file can be written there (checked before anything runs; nothing is left)."""
+    existed = os.path.exists(path)
+    try:
+        with open(path, "ab"):
+            pass
+    except OSError as e:
+        raise bad(opt, f"cannot write {path}: {e.strerror}") from None
+    if not existed:
+        os.remove(path)
+
+
+def writable_dir(path: str, opt: str) -> None:
+    """Create the folder `path` (with its parents) and refuse it unless a file can be written in it."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as e:
+        raise bad(opt, f"cannot write into {path}: {e.strerror}") from None
 
 
 def _foot_arg(p: argparse.ArgumentParser) -> None:
@@ -58,19 +69,43 @@ def _foot_arg(p: argparse.ArgumentParser) -> None:
 def _gait_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
     p.add_argument("--profile", default="sim", help="timing profile of the gait (default: sim)")
-    p.add_argument("--cycles", type=num("--cycles", integer=True, low=0), default=None,
+    p.add_argument("--cycles", type=option(integer=True, low=0), default=None,
                    help="gait cycles (default: the gait file's)")
 
 
+def _gait(args):
+    """The gait of --gait with its --profile checked."""
+    try:
+        gait = load_gait(gait_path(args.gait))
+    except ValueError as e:
+        raise bad("--gait", e) from None
+    try:
+        gait.durations(args.profile)
+    except ValueError as e:
+        raise bad("--profile", e) from None
+    return gait
+
+
+# ---------------------------------------------------------------------- render
 def cmd_render(args) -> int:
+    gait = _gait(args)
+    for path, opt in ((args.out, "--out"), (args.png, "--png")):
+        if path:
+            writable_file(path, opt)
     backend = select_gl()  # before anything imports mujoco
     from .twin import Run, Twin
     from .walk import MAX_EPISODE_S
 
     for name in ("stand", "settle"):
-        number(getattr(args, name), f"--{name}", low=0, high=MAX_EPISODE_S)
-    seq = load_gait(gait_path(args.gait)).joint_sequence(args.profile, cycles=args.cycles)
+        bounded(getattr(args, name), f"--{name}", low=0, high=MAX_EPISODE_S, unit="s")
+    try:
+        seq = gait.joint_sequence(args.profile, cycles=args.cycles)
+    except ValueError as e:
+        raise bad("--cycles", e) from None
     twin = Twin(args.foot)
+    vis = twin.model.vis.global_
+    bounded(args.width, "--width", low=16, high=vis.offwidth, integer=True)   # the model's offscreen buffer
+    bounded(args.height, "--height", low=16, high=vis.offheight, integer=True)
     runs = []
     if args.stand > 0:
         stand = twin.hold(args.stand)
@@ -91,30 +126,36 @@ def add_render(sub) -> None:
     p = sub.add_parser("render", help="play a gait headless and write an MP4 and a PNG frame (offscreen GL)")
     _gait_args(p)
     _foot_arg(p)
-    p.add_argument("--stand", type=num("--stand", low=0), default=1.0, help="seconds standing before the gait (default 1)")
-    p.add_argument("--settle", type=num("--settle", low=0), default=1.0,
+    p.add_argument("--stand", type=option(low=0, unit="s"), default=1.0, help="seconds standing before the gait (default 1)")
+    p.add_argument("--settle", type=option(low=0, unit="s"), default=1.0,
                    help="seconds after the gait's last keyframe (default 1)")
     p.add_argument("--out", default="watschel_run.mp4", help="MP4 file ('' for none)")
     p.add_argument("--png", default="watschel_run.png", help="PNG file of one frame")
-    p.add_argument("--png-time", type=num("--png-time", low=0), default=None,
+    p.add_argument("--png-time", type=option(low=0, unit="s"), default=None,
                    help="time (s) of the PNG frame (default: mid-run)")
-    p.add_argument("--fps", type=num("--fps", low=0, low_open=True, high=MAX_FPS), default=30.0)
-    p.add_argument("--width", type=num("--width", integer=True, low=16), default=640)
-    p.add_argument("--height", type=num("--height", integer=True, low=16), default=480)
+    p.add_argument("--fps", type=option(low=0, low_open=True, high=MAX_FPS), default=30.0)
+    p.add_argument("--width", type=option(integer=True, low=16), default=640)
+    p.add_argument("--height", type=option(integer=True, low=16), default=480)
     p.set_defaults(func=cmd_render)
 
 
+# ---------------------------------------------------------------------- walk
 def cmd_walk(args) -> int:
-    gait = load_gait(gait_path(args.gait))
+    gait = _gait(args)
+    writable_dir(args.out, "--out")
     if not args.no_video:
         select_gl()  # before anything imports mujoco
     from .report import summary, write_report
-    from .walk import EPISODE_S, MAX_EPISODE_S, headline, walk
+    from .walk import EPISODE_S, MAX_EPISODE_S, headline, plan_episode, walk
 
-    settle = number(args.settle, "--settle", low=0, high=MAX_EPISODE_S)
+    settle = bounded(args.settle, "--settle", low=0, high=MAX_EPISODE_S, unit="s")
     duration = None
     if args.cycles is None:
-        duration = number(args.duration or EPISODE_S, "--duration", low=0, low_open=True, high=MAX_EPISODE_S)
+        duration = bounded(args.duration or EPISODE_S, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
+    try:
+        plan_episode(gait, args.profile, args.cycles, duration, settle)  # the length, before a twin is built
+    except ValueError as e:
+        raise bad("--cycles" if duration is None else "--duration", e) from None
     result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle)
     files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video)
     s = summary(result)
@@ -132,10 +173,10 @@ def add_walk(sub) -> None:
     _gait_args(p)
     p.add_argument("--feet", "--foot", dest="foot", default=None,
                    help="foot design of config/feet.yaml (default: its `default`)")
-    p.add_argument("--duration", type=num("--duration", low=0, low_open=True), default=None,
+    p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=None,
                    help="episode length in s of repeated cycles (default 5, the paper's episode; "
                         "ignored with --cycles, which plays start, N cycles and end)")
-    p.add_argument("--settle", type=num("--settle", low=0), default=0.5, help="s after the end keyframes (with --cycles)")
+    p.add_argument("--settle", type=option(low=0, unit="s"), default=0.5, help="s after the end keyframes (with --cycles)")
     p.add_argument("--out", default="out/walk", help="report folder (default out/walk)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (no OpenGL needed)")
@@ -143,6 +184,7 @@ def add_walk(sub) -> None:
     p.set_defaults(func=cmd_walk)
 
 
+# ---------------------------------------------------------------------- tune
 def _tune_line(result) -> str:
     sc, st = result.score, result.settings
     amps = f", amplitudes {result.amplitudes}" if result.amplitudes else ""
@@ -168,7 +210,7 @@ def cmd_tune(args) -> int:
                       amplitudes=args.amplitudes, alpha_scale=tuple(args.alpha_scale),
                       step_scale=tuple(args.step_scale), hip_z_offset=tuple(args.hip_z_offset), local=args.local)
     if args.out_gait and not args.amplitudes:
-        raise ValueError("--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
+        raise bad("--out-gait", "--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
     st.validate()  # ValueError naming the setting: exit 2
     result = tune(st, progress=not args.quiet)
     src = gait_path(args.gait)
@@ -198,28 +240,29 @@ def add_tune(sub) -> None:
     p.add_argument("--profile", default="sim", help="profile the search starts from (default sim)")
     p.add_argument("--write-profile", default="sim", help="profile the result is written to (default sim)")
     _foot_arg(p)
-    p.add_argument("--generations", type=num("--generations", integer=True, low=1), default=12)
-    p.add_argument("--population", type=num("--population", integer=True, low=1), default=16)
-    p.add_argument("--elite", type=num("--elite", integer=True, low=1), default=4)
-    p.add_argument("--low", type=num("--low", low=0, low_open=True), default=0.02, help="shortest segment, s")
-    p.add_argument("--high", type=num("--high", low=0, low_open=True), default=0.5, help="longest segment, s")
-    p.add_argument("--seed", type=num("--seed", integer=True, low=0), default=0)
-    p.add_argument("--episode", type=num("--episode", low=0, low_open=True), default=5.0, help="s per scored episode (the paper's 5 s)")
-    p.add_argument("--check", type=num("--check", low=0), default=30.0,
+    p.add_argument("--generations", type=option(integer=True, low=1), default=12)
+    p.add_argument("--population", type=option(integer=True, low=1), default=16)
+    p.add_argument("--elite", type=option(integer=True, low=1), default=4)
+    p.add_argument("--low", type=option(low=0, low_open=True, unit="s"), default=0.02, help="shortest segment, s")
+    p.add_argument("--high", type=option(low=0, low_open=True, unit="s"), default=0.5, help="longest segment, s")
+    p.add_argument("--seed", type=option(integer=True, low=0), default=0)
+    p.add_argument("--episode", type=option(low=0, low_open=True, unit="s"), default=5.0,
+                   help="s per scored episode (the paper's 5 s)")
+    p.add_argument("--check", type=option(low=0, unit="s"), default=30.0,
                    help="s the best must walk, on every twin without falling and forward (0: skip)")
-    p.add_argument("--spread", type=num("--spread", low=0, high=1, high_open=True), default=0.1,
+    p.add_argument("--spread", type=option(low=0, high=1, high_open=True), default=0.1,
                    help="perturbation of friction, mass, servo speed (0.1 = +-10%%)")
-    p.add_argument("--workers", type=num("--workers", integer=True, low=0), default=0, help="processes (0 = all cores)")
+    p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
     p.add_argument("--amplitudes", action="store_true",
                    help="also search alpha/stepp_diff scale factors and a hip_z offset of the start and cycle "
                         "keyframes (IK-checked); writes a new gait file (--out-gait), never --gait")
-    p.add_argument("--alpha-scale", type=num("--alpha-scale"), nargs=2, default=[0.5, 1.2], metavar=("LO", "HI"),
+    p.add_argument("--alpha-scale", type=option(), nargs=2, default=[0.5, 1.2], metavar=("LO", "HI"),
                    help="bounds of the factor on alpha (default 0.5 1.2)")
-    p.add_argument("--step-scale", type=num("--step-scale"), nargs=2, default=[0.5, 1.3], metavar=("LO", "HI"),
+    p.add_argument("--step-scale", type=option(), nargs=2, default=[0.5, 1.3], metavar=("LO", "HI"),
                    help="bounds of the factor on stepp_diff_1/2 (default 0.5 1.3)")
-    p.add_argument("--hip-z-offset", type=num("--hip-z-offset"), nargs=2, default=[-0.005, 0.005], metavar=("LO", "HI"),
+    p.add_argument("--hip-z-offset", type=option(unit="m"), nargs=2, default=[-0.005, 0.005], metavar=("LO", "HI"),
                    help="bounds of the hip_z offset, m (default -0.005 0.005)")
-    p.add_argument("--local", type=num("--local", low=0, high=2), default=0.0,
+    p.add_argument("--local", type=option(low=0, high=2), default=0.0,
                    help="> 0: generation 0 samples around the start profile with this log-std (0: log-uniform)")
     p.add_argument("--out-gait", default=None,
                    help="with --amplitudes: the new gait file (default config/gaits/<gait>_tuned.yaml)")
@@ -229,6 +272,7 @@ def add_tune(sub) -> None:
     p.set_defaults(func=cmd_tune)
 
 
+# ---------------------------------------------------------------------- feet
 def _feet_job(job):
     from .walk import walk
 
@@ -247,8 +291,15 @@ def _feet_job(job):
 def cmd_feet(args) -> int:
     from .description import load_feet
     from .tune import pool_context
+    from .walk import MAX_EPISODE_S
 
-    designs = args.designs or list(load_feet().designs)
+    bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
+    bounded(args.check, "--check", low=0, high=MAX_EPISODE_S, unit="s")
+    feet = load_feet()
+    designs = args.designs or list(feet.designs)
+    for d in designs:
+        if d not in feet.designs:
+            raise bad("--designs", f"unknown foot design '{d}'; have {sorted(feet.designs)}")
     jobs = [(d, args.gait, args.profile, args.duration, args.check) for d in designs]
     with pool_context().Pool(min(len(jobs), os.cpu_count() or 1)) as pool:
         rows = pool.map(_feet_job, jobs)
@@ -275,8 +326,9 @@ def add_feet(sub) -> None:
     p.add_argument("--gait", default="paper")
     p.add_argument("--profile", default="sim")
     p.add_argument("--designs", nargs="*", default=None, help="designs of config/feet.yaml (default: all)")
-    p.add_argument("--duration", type=num("--duration", low=0, low_open=True), default=5.0)
-    p.add_argument("--check", type=num("--check", low=0), default=30.0, help="s of a second episode counting falls (0: skip)")
+    p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0)
+    p.add_argument("--check", type=option(low=0, unit="s"), default=30.0,
+                   help="s of a second episode counting falls (0: skip)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_feet)
 
@@ -297,7 +349,7 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except (ValueError, OSError, RuntimeError) as e:  # ConfigError, SequenceError are ValueErrors
-        print(f"watschel-sim {args.command}: error: {e}", file=sys.stderr)
+        print(f"watschel-sim {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
 
 

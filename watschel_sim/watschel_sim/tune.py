@@ -47,6 +47,9 @@ from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, perturbed_twin, play_g
 
 FALL_SCORE = -1.0
 CHECKED = 8  # the best candidates given the long check, in rank order
+MAX_GENERATIONS = 1000   # generations x population x 7 episodes: 1000 x 1000 is weeks on 2 cores already
+MAX_POPULATION = 1000
+MAX_WORKERS = 256        # worker processes; more only thrash (each holds 7 twins)
 AMPLITUDE_NAMES = ("alpha_scale", "step_scale", "hip_z_offset")
 NO_CHANGE = (1.0, 1.0, 0.0)
 _AMP_STEP = np.array([0.01, 0.01, 0.0005])  # rounding of the amplitude parameters (factor, factor, m)
@@ -84,8 +87,8 @@ class TuneSettings:
 
     def validate(self) -> "TuneSettings":
         """self if every setting is in range, else ValueError naming it."""
-        for k in ("generations", "population", "elite"):
-            number(getattr(self, k), f"tune: '{k}'", low=1, integer=True)
+        for k, high in (("generations", MAX_GENERATIONS), ("population", MAX_POPULATION), ("elite", None)):
+            number(getattr(self, k), f"tune: '{k}'", low=1, high=high, integer=True)
         if self.elite > self.population:
             raise ValueError(f"tune: elite ({self.elite}) must be <= population ({self.population})")
         low = number(self.low, "tune: 'low'", low=0, low_open=True)
@@ -95,7 +98,7 @@ class TuneSettings:
         number(self.episode_s, "tune: 'episode_s'", low=0, low_open=True, high=MAX_EPISODE_S)
         number(self.check_s, "tune: 'check_s'", low=0, high=MAX_EPISODE_S)
         number(self.spread, "tune: 'spread'", low=0, high=1, high_open=True)
-        number(self.workers, "tune: 'workers' (0 = all cores)", low=0, integer=True)
+        number(self.workers, "tune: 'workers' (0 = all cores)", low=0, high=MAX_WORKERS, integer=True)
         for k, floor in (("alpha_scale", 0.0), ("step_scale", 0.0), ("hip_z_offset", None)):
             v = getattr(self, k)
             if not (isinstance(v, (tuple, list)) and len(v) == 2):

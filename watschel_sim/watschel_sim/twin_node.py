@@ -11,9 +11,9 @@ Publishes   joint_states (sensor_msgs/JointState: every hinge joint, mimic ones 
             all stamped with sim time in frame `frame_id`.
             walk_report (std_msgs/String, transient_local: the summary.json of the last walk, when
             report_dir is set).
-Parameters  (PARAMETERS below; integers are accepted where a number is meant, NaN and inf are not; a
-            bad value at start exits 2, a bad runtime change is refused with the reason and the node
-            keeps its old value)
+Parameters  (PARAMETERS below, watschel_core.ros.declare_checked/guard_parameters: integers are
+            accepted where a number is meant, NaN and inf are not; a bad value at start exits 2, a bad
+            runtime change is refused with the reason and the node keeps its old value)
             foot (design of config/feet.yaml, '' = default; start only), rate (sim seconds per wall
             second, 1.0 = real time), publish_rate (Hz), frame_id, viewer (open MuJoCo's passive viewer;
             only if a display exists; start only); report_dir ('' = none): record each sequence from its
@@ -30,11 +30,11 @@ import datetime
 import json
 import os
 import sys
+import tempfile
 import time
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped, PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -44,7 +44,7 @@ from trajectory_msgs.msg import JointTrajectory
 from watschel_core.messages import split_seconds
 from watschel_core.names import TOPIC
 from watschel_core.numbers import number
-from watschel_core.ros import run_node, sequence_qos
+from watschel_core.ros import declare_checked, guard_parameters, parameter_values, run_node, sequence_qos
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
 
@@ -72,6 +72,19 @@ def _num(**bounds):
     return lambda value, name: number(value, name, **bounds)
 
 
+def _folder(value, name):
+    """'' (none), or a folder that exists (created here) and takes a file."""
+    path = _text(value, name)
+    if path:
+        try:
+            os.makedirs(path, exist_ok=True)
+            with tempfile.TemporaryFile(dir=path):
+                pass
+        except OSError as e:
+            raise ValueError(f"{name}: cannot write into {path}: {e.strerror}") from None
+    return path
+
+
 # name: (default, check(value, name) -> value, may change at runtime)
 PARAMETERS = {
     "foot": ("", _text, False),
@@ -79,7 +92,7 @@ PARAMETERS = {
     "publish_rate": (100.0, _num(low=0, low_open=True, high=1000), True),
     "frame_id": ("world", _text, True),
     "viewer": (False, _flag, False),
-    "report_dir": ("", _text, True),
+    "report_dir": ("", _folder, True),
     "report_gait": ("", _text, True),
     "report_profile": ("sim", _text, True),
     "settle": (0.5, _num(low=0, high=60), True),
@@ -107,6 +120,13 @@ def describe(seq: KeyframeSequence, msg: JointTrajectory, info: dict | None) -> 
     return ", ".join(parts)
 
 
+def _publisher(info) -> str:
+    """A publisher on the topic: its node's name, or (before discovery has told the name) its endpoint gid."""
+    if info.node_name and not info.node_name.startswith("_NODE_NAME_UNKNOWN"):
+        return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+    return "gid " + "".join(f"{b:02x}" for b in info.endpoint_gid)
+
+
 def _report_gait(gait: str, profile: str):
     """The gait a report matches sequences against (None for ''); ValueError naming the parameter."""
     if not gait:
@@ -120,9 +140,8 @@ def _report_gait(gait: str, profile: str):
 class TwinNode(Node):
     def __init__(self):
         super().__init__("twin_node")
-        for name, (default, _, _) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
-        self.p = self._checked({n: self.get_parameter(n).value for n in PARAMETERS})
+        declare_checked(self, {name: default for name, (default, _, _) in PARAMETERS.items()})
+        self.p = self._checked(parameter_values(self, PARAMETERS))
         self.report_gait = _report_gait(self.p["report_gait"], self.p["report_profile"])
         self.twin = Twin(self.p["foot"] or None)
         self.viewer = self._viewer() if self.p["viewer"] else None
@@ -138,7 +157,7 @@ class TwinNode(Node):
         queue = sequence_qos()
         queue.depth = QUEUE  # every publisher's latched sequence arrives and is logged: none is dropped unseen
         self.sub = self.create_subscription(JointTrajectory, TOPIC, self.on_sequence, queue)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        guard_parameters(self, PARAMETERS, self._check_change, self._apply_change)
         self._last_wall = time.monotonic()
         self.timer = self.create_timer(1.0 / self.p["publish_rate"], self.tick)
         self.get_logger().info(f"twin_node ready: foot '{self.twin.foot}', "
@@ -158,24 +177,24 @@ class TwinNode(Node):
         """Every value checked (PARAMETERS); ValueError naming the first bad one and its accepted range."""
         return {n: PARAMETERS[n][1](v, f"parameter '{n}'") for n, v in values.items()}
 
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        try:
-            fixed = [p.name for p in params if p.name in PARAMETERS and not PARAMETERS[p.name][2]]
-            if fixed:
-                raise ValueError(f"parameter '{fixed[0]}' is read at start only")
-            new = dict(self.p, **self._checked({p.name: p.value for p in params if p.name in PARAMETERS}))
-            gait = self.report_gait
-            if (new["report_gait"], new["report_profile"]) != (self.p["report_gait"], self.p["report_profile"]):
-                gait = _report_gait(new["report_gait"], new["report_profile"])
-        except ValueError as e:
-            self.get_logger().warning(f"parameter change refused, keeping the old values: {e}")
-            return SetParametersResult(successful=False, reason=str(e))
+    def _check_change(self, values: dict):
+        """A runtime change (watschel_core.ros.guard_parameters): the new (parameters, report gait), or ValueError."""
+        new = self._checked(values)
+        fixed = [n for n in PARAMETERS if not PARAMETERS[n][2] and new[n] != self.p[n]]
+        if fixed:
+            raise ValueError(f"parameter '{fixed[0]}' is read at start only")
+        gait = self.report_gait
+        if (new["report_gait"], new["report_profile"]) != (self.p["report_gait"], self.p["report_profile"]):
+            gait = _report_gait(new["report_gait"], new["report_profile"])
+        return new, gait
+
+    def _apply_change(self, state) -> None:
+        new, gait = state
         if new["publish_rate"] != self.p["publish_rate"]:
             self.timer.cancel()
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / new["publish_rate"], self.tick)
         self.p, self.report_gait = new, gait
-        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ sequences
     def on_sequence(self, msg: JointTrajectory, info: dict) -> None:
@@ -206,7 +225,7 @@ class TwinNode(Node):
 
     def _log_replacement(self, label: str) -> None:
         old, t0, _ = self._playing
-        pubs = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in self.get_publishers_info_by_topic(TOPIC)]
+        pubs = [_publisher(i) for i in self.get_publishers_info_by_topic(TOPIC)]
         self.get_logger().warning(
             f"sequence {label} replaced sequence {old} {self.twin.time - t0:.3f} s (sim) after it started; "
             f"{len(pubs)} publisher(s) on {TOPIC}: {', '.join(pubs) or 'none left'}; the last sequence wins")
@@ -311,11 +330,7 @@ class TwinNode(Node):
 
 
 def main(args=None) -> int:
-    try:
-        return run_node(TwinNode, args)
-    except ValueError as e:  # a bad parameter or config file at start
-        print(f"twin_node: error: {e}", file=sys.stderr)
-        return 2
+    return run_node(TwinNode, args, name="twin_node")  # a bad parameter at start: one line, exit 2
 
 
 if __name__ == "__main__":

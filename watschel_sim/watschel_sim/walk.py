@@ -52,9 +52,10 @@ class Perturbation:
         return ", ".join(parts) or "nominal"
 
 
-def perturbed_twin(foot: str | None = None, perturbation: Perturbation | None = None) -> Twin:
-    """A fresh Twin of `foot` with the perturbation applied to its compiled model."""
-    twin = Twin(foot)
+def perturbed_twin(foot: str | None = None, perturbation: Perturbation | None = None, targets: str = "frames") -> Twin:
+    """A fresh Twin of `foot` (servo targets from the firmware's frames, or "continuous") with the perturbation
+    applied to its compiled model."""
+    twin = Twin(foot, targets=targets)
     p = perturbation or Perturbation()
     m = twin.model
     if p.friction != 1.0:
@@ -98,13 +99,15 @@ def plan_episode(gait: Gait, profile: str, cycles: int | None = None, duration: 
         names = gait.order(n + 1, end=False)
         return EpisodePlan(names, gait.times(profile, names=names), duration)
     n = gait.cycles if cycles is None else cycles
-    seconds = gait.duration(profile, n) + settle
-    if seconds > MAX_EPISODE_S:
-        c = gait.cycle_duration(profile)
-        room = (MAX_EPISODE_S - settle - gait.duration(profile, 0)) / c if c > 0 else -1.0
+    gait.count(n)  # GaitError unless an integer >= 0
+    base, c = gait.duration(profile, 0) + settle, gait.cycle_duration(profile)
+    room = (MAX_EPISODE_S - base) / c if c > 0 else (math.inf if base <= MAX_EPISODE_S else -1.0)
+    if base > MAX_EPISODE_S or n > room:  # an int against a float: exact, even for 10**400 cycles
         bound = f"cycles must be <= {math.floor(room)}" if room >= 0 else "its start and end alone are longer"
-        raise ValueError(f"{gait.source or gait.name}: {n} cycles of profile '{profile}' (settle {settle:g} s) play "
-                         f"{seconds:.6g} s, more than the {MAX_EPISODE_S:g} s an episode may last: {bound}")
+        count = str(n) if n < 10**15 else f"about 1e{len(str(n)) - 1}"
+        raise ValueError(f"{gait.source or gait.name}: {count} cycles of profile '{profile}' (settle {settle:g} s) play "
+                         f"{gait.duration(profile, n) + settle:.6g} s, more than the {MAX_EPISODE_S:g} s an episode "
+                         f"may last: {bound}")
     names = gait.order(n)
     key_times = gait.times(profile, names=names)
     return EpisodePlan(names, key_times, float(key_times[-1]) + settle)
@@ -151,7 +154,11 @@ def play_gait(twin: Twin, gait: Gait, profile: str = "sim", cycles: int | None =
 
 def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_on_fall: bool = True,
                 chunk: float = 0.25) -> Run:
-    """Play consecutive sequences for `seconds` in all, each from the previous one's last keyframe."""
+    """Play consecutive sequences for `seconds` in all, each from the previous one's last keyframe.
+
+    With the firmware's frames each sequence is a new PLAY: it starts at the next servo frame
+    (Twin.next_frame, up to one frame later) and runs until its last keyframe from there.
+    """
     dt = twin.model.opt.timestep
     n_total = int(round(seconds / dt))
     twin.reset()
@@ -159,7 +166,8 @@ def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_o
     runs, done, t_begin = [], 0, twin.time
     for c, seq in enumerate(seqs):
         last = c == len(seqs) - 1
-        n_seq = n_total - done if last else min(int(round(seq.duration / dt)), n_total - done)
+        lead = int(round((twin.next_frame() - twin.time) / dt))
+        n_seq = n_total - done if last else min(lead + int(round(seq.duration / dt)), n_total - done)
         if n_seq <= 0:
             break
         twin.start(seq, start=prev)
