@@ -187,8 +187,8 @@ def test_sizes_are_checked_before_anything_is_built(geometry):
 
     gait = load_gait("paper")
     t = time.perf_counter()
-    with pytest.raises(GaitError, match=rf"1000000000 cycles play 4000000004 keyframes, more than the "
-                                        rf"{geometry.max_keyframes} one sequence may hold"):
+    with pytest.raises(GaitError, match=rf"gait 'paper' with 1000000000 cycle\(s\) has 4000000004 keyframes, more than "
+                                        rf"the {geometry.max_keyframes} the firmware can store"):
         gait.joint_sequence("real", cycles=10**9)
     with pytest.raises(GaitError, match="more than the 1000000 a playback order may list"):
         gait.order(10**9)

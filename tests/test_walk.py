@@ -230,7 +230,7 @@ def test_episode_length_is_checked_before_anything_is_built(tmp_path, geometry):
     path.write_text((ROOT / "config" / "gaits" / "paper.yaml").read_text().replace("cycles: 6", "cycles: 1000000000"))
     with pytest.raises(ValueError, match="cycles must be <= "):
         walk(str(path), "sim")
-    with pytest.raises(GaitError, match=f"more than the {geometry.max_keyframes} one sequence may hold"):
+    with pytest.raises(GaitError, match=f"more than the {geometry.max_keyframes} the firmware can store"):
         load_gait(path).joint_sequence("sim")
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from watschel_core.config import ConfigError, Geometry, ServoCalibration, config_dir, load_geometry, read_yaml
 from watschel_core.names import POSE_NAMES
 from watschel_core.numbers import number
-from watschel_core.sequence import KeyframeSequence
+from watschel_core.sequence import KeyframeSequence, SequenceError, check_count
 from watschel_ik.kinematics import UnreachableError, inverse
 
 MAX_ORDER = 1_000_000  # keyframes one playback order may list: refuses absurd cycle counts before a list is built
@@ -45,17 +45,16 @@ class Gait:
         n = self._cycles(cycles)
         return len(self.start) + len(self.cycle) * n + (len(self.end) if end else 0)
 
-    def order(self, cycles: int | None = None, end: bool = True, limit: int = MAX_ORDER,
-              what: str = "a playback order may list") -> list[str]:
+    def order(self, cycles: int | None = None, end: bool = True) -> list[str]:
         """Keyframe names in playback order: start, cycle x cycles, end (unless end=False).
 
-        GaitError, before anything is built, if that is more than `limit` keyframes (`what` says whose limit).
+        GaitError, before anything is built, if that is more than MAX_ORDER keyframes.
         """
         n = self._cycles(cycles)
         count = self.count(n, end)
-        if count > limit:
-            raise GaitError(f"{self.source or self.name}: {n} cycles play {count} keyframes, more than the {limit} "
-                            f"{what}")
+        if count > MAX_ORDER:
+            raise GaitError(f"{self.source or self.name}: {n} cycles play {count} keyframes, more than the "
+                            f"{MAX_ORDER} a playback order may list")
         return list(self.start) + list(self.cycle) * n + (list(self.end) if end else [])
 
     def _cycles(self, cycles) -> int:
@@ -128,8 +127,13 @@ class Gait:
         One sequence: at most `geometry.max_keyframes` keyframes (the firmware's capacity), checked first.
         """
         self.durations(profile)
-        names = self.order(cycles, limit=(geometry or load_geometry()).max_keyframes,
-                           what="one sequence may hold (sequence.max_keyframes: the firmware's capacity)")
+        n = self._cycles(cycles)
+        try:
+            check_count(self.count(n), (geometry or load_geometry()).max_keyframes,
+                        f"{self.source or self.name}: gait '{self.name}' with {n} cycle(s)")
+        except SequenceError as e:
+            raise GaitError(str(e)) from None
+        names = self.order(n)
         poses = np.array([self.keyframes[n] for n in names]).reshape(len(names), 4)
         return self.times(profile, names=names), poses, names
 
