@@ -1,5 +1,6 @@
 """The amplitude search of `watschel-sim tune --amplitudes` and the gait it wrote, config/gaits/paper_tuned.yaml."""
 import dataclasses
+import multiprocessing
 import shutil
 import subprocess
 import sys
@@ -13,15 +14,18 @@ from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import load_gait
 from watschel_sim.tune import (
     NO_CHANGE,
+    CrossEntropy,
+    Score,
+    SearchSpace,
     TuneSettings,
     reachable_joint_poses,
     scaled_keyframes,
     tune,
-    tuned_gait_yaml,
+    tuned_gait_header,
     tuned_keys,
     write_tuned_gait,
 )
-from watschel_sim.walk import EPISODE_S, Perturbation, walk
+from watschel_sim.walk import EPISODE_S, Perturbation, perturbed_twin, walk
 
 CLI = [sys.executable, "-m", "watschel_sim.cli"]
 TUNED = ROOT / "config" / "gaits" / "paper_tuned.yaml"
@@ -63,19 +67,19 @@ def quick_search(tmp_path_factory):
 def test_amplitude_search_rejects_unreachable_and_is_deterministic(quick_search):
     path, st, res = quick_search
     geo = load_geometry()
-    assert res["rejected_unreachable"] > 0
-    assert res["evaluated"] >= 2 and [h["candidates"] for h in res["history"]] == [3, 3]
-    am = res["amplitudes"]
+    assert res.rejected_unreachable > 0
+    assert res.evaluated >= 2 and [h.candidates for h in res.history] == [3, 3]
+    am = res.amplitudes
     assert 0.8 <= am["alpha_scale"] <= 1.15 and 0.8 <= am["step_scale"] <= 1.2
     assert -0.005 <= am["hip_z_offset"] <= 0.005
-    kf = {k: np.array(v) for k, v in res["keyframes"].items()}
+    kf = {k: np.array(v) for k, v in res.keyframes.items()}
     g = load_gait(path)
     expect = scaled_keyframes(g, tuned_keys(g), (am["alpha_scale"], am["step_scale"], am["hip_z_offset"]))
     assert all(np.allclose(kf[k], expect[k]) for k in expect)
     inverse(np.array(list(kf.values())), geo)  # the chosen keyframes are reachable as they are
     again = tune(dataclasses.replace(st, workers=1), progress=False)
-    for key in ("durations", "amplitudes", "score", "rejected_unreachable", "keyframes"):
-        assert again[key] == res[key], key
+    for key in ("durations", "amplitudes", "score", "rejected_unreachable", "keyframes", "history", "checked"):
+        assert getattr(again, key) == getattr(res, key), key
 
 
 def test_tuned_gait_file_is_new_loads_and_records_the_search(quick_search, tmp_path):
@@ -85,22 +89,45 @@ def test_tuned_gait_file_is_new_loads_and_records_the_search(quick_search, tmp_p
     assert path.read_text() == before  # the source gait is untouched
     g, src = load_gait(out), load_gait(path)
     assert g.name == "quick_tuned" and g.start == src.start and g.cycle == src.cycle and g.cycles == src.cycles
-    assert g.profiles["sim"] == pytest.approx(res["durations"]) and g.profiles["real"] == src.profiles["real"]
+    assert g.profiles["sim"] == pytest.approx(res.durations) and g.profiles["real"] == src.profiles["real"]
     assert np.array_equal(g.keyframes["stand_up"], src.keyframes["stand_up"])
-    for k, v in res["keyframes"].items():
+    for k, v in res.keyframes.items():
         assert g.keyframes[k] == pytest.approx(v, abs=1e-6), k
     text = out.read_text()
     assert text.startswith("# quick_tuned: derived from paper.yaml") and "unreachable ones were rejected" in text
     t = g.raw["profiles"]["sim"]["tuning"]
-    assert t["amplitudes"] == pytest.approx(res["amplitudes"])
-    assert t["rejected_unreachable"] == res["rejected_unreachable"]
-    assert t["score_m"] == pytest.approx(res["score"]["score_m"], abs=1e-5)
-    assert list(t["distances_m"]) == res["perturbations"]
+    assert t["amplitudes"] == pytest.approx(res.amplitudes)
+    assert t["rejected_unreachable"] == res.rejected_unreachable
+    assert t["score_m"] == pytest.approx(res.score.score_m, abs=1e-5)
+    assert list(t["distances_m"]) == res.perturbations
     with pytest.raises(ValueError, match="new file"):
         write_tuned_gait(path, res)
-    timing_only = dict(res, amplitudes=None)
+    timing_only = dataclasses.replace(res, amplitudes=None)
     with pytest.raises(ValueError, match="no amplitudes"):
-        tuned_gait_yaml(timing_only, "x")
+        tuned_gait_header(timing_only, "x")
+
+
+def test_cross_entropy_is_a_pure_ask_tell_optimizer():
+    """The optimizer alone, on a made-up score (no twin, no process, no file): it finds the optimum, the
+    same one for the same seed."""
+    st = TuneSettings(generations=15, population=16, elite=4, seed=4)
+    space = SearchSpace.of(load_gait("paper"), st)
+    target = np.linspace(0.05, 0.3, space.nd)
+
+    def search():
+        ce = CrossEntropy(space, st, space.seeds(("sim", "real")), space.reachable)
+        for _ in range(st.generations):
+            cands = ce.ask()
+            ce.tell(cands, [Score.of([(-float(np.abs(np.log(c / target)).sum()), False)]) for c in cands])
+        return ce
+
+    a, b = search(), search()
+    assert a.ranked()[0] == b.ranked()[0] and a.history == b.history
+    best = np.array(a.ranked()[0][0])
+    assert np.all(np.abs(np.log(best / target)) < 0.1), best  # within 10 %: 1 ms rounding, the 50 ms floor
+    assert [h.candidates for h in a.history] == [16] * 15 and a.rejected == 0
+    assert a.history[-1].best_score_m >= a.history[0].best_score_m
+    assert multiprocessing.active_children() == []
 
 
 def test_amplitude_search_rejections(tmp_path):
@@ -114,7 +141,10 @@ def test_amplitude_search_rejections(tmp_path):
             TuneSettings(**kw).validate()
     for args, word in ((["--amplitudes", "--alpha-scale", "1.2", "0.5"], "alpha_scale"),
                        (["--out-gait", str(tmp_path / "x.yaml")], "--out-gait needs --amplitudes"),
-                       (["--amplitudes", "--local", "5"], "local")):
+                       (["--amplitudes", "--local", "5"], "local"),
+                       # a worker whose twin cannot be built: one error, not a pool respawning workers forever
+                       (["--foot", "steel", "--generations", "1", "--population", "1", "--elite", "1", "--check", "0",
+                         "--episode", "0.5"], "unknown foot design 'steel'")):
         p = subprocess.run(CLI + ["tune", "--quiet", "--dry-run"] + args, capture_output=True, text=True, cwd=ROOT,
                            timeout=60)
         assert p.returncode == 2 and word in p.stderr, (args, p.stderr)
@@ -132,7 +162,9 @@ def test_paper_tuned_walks_at_least_as_far_as_paper_sim():
     assert not tuned["fell"] and not tuned["blew_up"]
     assert tuned["distance_m"] >= paper["distance_m"], (tuned["distance_m"], paper["distance_m"])
     t = load_gait(TUNED).raw["profiles"]["sim"]["tuning"]
-    assert tuned["distance_m"] == pytest.approx(t["nominal_distance_m"], abs=0.002)  # the record is what it does
+    # the record is what the twin it was tuned in (continuous servo targets) does with it
+    recorded = walk(str(TUNED), "sim", duration=EPISODE_S, twin=perturbed_twin(targets="continuous"), compare=False)
+    assert recorded.metrics["distance_m"] == pytest.approx(t["nominal_distance_m"], abs=0.002)
     # paper.yaml is the source, its keyframes unchanged where the search did not touch them
     g, src = load_gait(TUNED), load_gait("paper")
     assert np.array_equal(g.keyframes["stand_up"], src.keyframes["stand_up"])
@@ -150,6 +182,8 @@ def test_paper_tuned_does_not_fall_in_30_s():
 def test_paper_tuned_is_robust_as_recorded():
     t = load_gait(TUNED).raw["profiles"]["sim"]["tuning"]
     for p in [Perturbation(**{k: f}) for k in ("friction", "mass", "servo_speed") for f in (0.9, 1.1)]:
-        m = walk(str(TUNED), "sim", duration=EPISODE_S, perturbation=p, compare=False).metrics
+        m = walk(str(TUNED), "sim", duration=EPISODE_S, perturbation=p, compare=False).metrics  # the frames twin
         assert not m["fell"] and m["distance_m"] > 0, (p.label, m["distance_m"])
-        assert m["distance_m"] == pytest.approx(t["distances_m"][p.label], abs=0.002), p.label
+        twin = perturbed_twin(perturbation=p, targets="continuous")  # the twin of the record
+        c = walk(str(TUNED), "sim", duration=EPISODE_S, twin=twin, perturbation=p, compare=False).metrics
+        assert c["distance_m"] == pytest.approx(t["distances_m"][p.label], abs=0.002), p.label
