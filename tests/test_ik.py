@@ -242,3 +242,18 @@ def test_lattice_on_pulses_and_no_worse_than_rounding(geometry, servos):
 
     assert np.all(foot_err(lat) <= foot_err(rounded) + 1e-15)
     assert foot_err(lat).max() < 1e-4
+
+
+def test_stretched_leg_at_a_joint_limit_is_reachable():
+    """Hypothesis found it: the left leg hanging straight down (δ21 = 0 = its upper limit, δ22 = 1e-11 rad).
+
+    At the stretched leg the analytic angle carries a sqrt(eps) error (here ~1e-8 rad past the limit), which
+    the old 1e-12 rad slack refused as unreachable."""
+    g = load_geometry()
+    u = np.array([0.0, 0.0, 1.0, 1.4839983527631546e-11])
+    d = g.lower + u * (g.upper - g.lower)
+    pose = forward(d, g)
+    exact = inverse(pose, g, "analytic")
+    assert np.all(exact >= g.lower) and np.all(exact <= g.upper)
+    np.testing.assert_allclose(exact, d, atol=1e-6)
+    np.testing.assert_allclose(forward(exact, g), pose, atol=1e-12)

@@ -27,8 +27,9 @@ def test_render_writes_png_and_mp4(tmp_path):
 
 
 def test_render_rejects_bad_arguments(tmp_path):
-    for args, message in ((["--cycles", "-1"], "--cycles must be >= 0"), (["--foot", "steel"], "unknown foot design 'steel'"),
-                          (["--stand", "-1"], "--stand must be >= 0")):
+    for args, message in ((["--cycles", "-1"], "argument --cycles: must be an integer >= 0"),
+                          (["--foot", "steel"], "unknown foot design 'steel'"),
+                          (["--stand", "-1"], "argument --stand: must be >= 0 s")):
         out = subprocess.run(CLI + args + ["--out", str(tmp_path / "x.mp4"), "--png", str(tmp_path / "x.png")],
                              capture_output=True, text=True, cwd=ROOT, timeout=60)
         assert out.returncode == 2 and message in out.stderr, out.stderr

@@ -14,6 +14,9 @@ from watschel_core.config import Geometry, ServoCalibration, load_geometry, load
 from watschel_core.names import LEG_NAMES, POSE_NAMES
 
 _TOL = 1e-12  # rad / m, numerical slack on limit checks
+# At the stretched leg (gamma -> 0) a 1e-16 length error is a sqrt(1e-16) angle error: there the joint-limit
+# checks allow the angle uncertainty sqrt(2 (1 - cos gamma)) <= 1.5e-6 rad, and the result is clipped.
+_STRETCHED = 1e-12  # 1 - cos(gamma) below which the leg counts as stretched
 METHODS = ("grid", "lattice", "analytic")  # inverse()'s methods for users ("grid-exhaustive": grid's slow twin)
 
 
@@ -89,6 +92,9 @@ def _check(pose, g: Geometry):
         a, b = links[leg]
         length, step = lengths[leg], pose[..., 2 + leg]
         d1, d2, cos_gamma = _leg_analytic(length, step, a, b)
+        with np.errstate(invalid="ignore"):
+            stretched = 1 - cos_gamma < _STRETCHED
+            slack = _TOL + np.where(stretched, np.sqrt(2 * np.clip(1 - cos_gamma, 0, None)) + 1e-9, 0.0)
         i, name = leg + 1, LEG_NAMES[leg]
         j1, j2 = 2 * leg, 2 * leg + 1
         checks = [
@@ -96,10 +102,10 @@ def _check(pose, g: Geometry):
             (cos_gamma > 1 + _TOL, lambda ix: (
                 f"foot {i} is {np.hypot(length[ix], step[ix]):.5f} m from its hip end, more than the stretched leg "
                 f"l_{i}1 + l_{i}2 = {a + b:.5f} m (l_{i} = {length[ix]:.5f} m, stepp_diff_{i} = {step[ix]:.5f} m)")),
-            ((d1 < g.lower[j1] - _TOL) | (d1 > g.upper[j1] + _TOL), lambda ix: (
+            ((d1 < g.lower[j1] - slack) | (d1 > g.upper[j1] + slack), lambda ix: (
                 f"l_{i} = {length[ix]:.5f} m with stepp_diff_{i} = {step[ix]:.5f} m needs delta{i}1 = {d1[ix]:.4f} rad, "
                 f"outside its limits [{g.lower[j1]:.4f}, {g.upper[j1]:.4f}]")),
-            ((d2 < g.lower[j2] - _TOL) | (d2 > g.upper[j2] + _TOL), lambda ix: (
+            ((d2 < g.lower[j2] - slack) | (d2 > g.upper[j2] + slack), lambda ix: (
                 f"l_{i} = {length[ix]:.5f} m with stepp_diff_{i} = {step[ix]:.5f} m needs delta{i}2 = {d2[ix]:.4f} rad, "
                 f"outside its limits [{g.lower[j2]:.4f}, {g.upper[j2]:.4f}]")),
         ]
@@ -108,7 +114,7 @@ def _check(pose, g: Geometry):
             if mask.any():
                 ix = tuple(int(k) for k in np.argwhere(mask)[0]) if mask.ndim else ()
                 raise UnreachableError(f"{_where(ix)}, leg {i} ({name}): {message(ix)}", ix, i)
-        out[..., j1] = np.clip(d1, g.lower[j1], g.upper[j1])  # clip only the _TOL slack
+        out[..., j1] = np.clip(d1, g.lower[j1], g.upper[j1])  # clip only the slack
         out[..., j2] = np.clip(d2, g.lower[j2], g.upper[j2])
     return out, lengths
 
