@@ -132,3 +132,34 @@ def spin_for(executor, predicate, timeout: float) -> bool:
     while not predicate() and time.monotonic() < end:
         executor.spin_once(timeout_sec=0.05)
     return predicate()
+
+
+def parameter_value(v):
+    """A Python value as the rcl_interfaces ParameterValue a ROS tool would send (bool, int, float, str, lists)."""
+    from rcl_interfaces.msg import ParameterType as T
+    from rcl_interfaces.msg import ParameterValue
+    if isinstance(v, bool):
+        return ParameterValue(type=T.PARAMETER_BOOL, bool_value=v)
+    if isinstance(v, int):
+        return ParameterValue(type=T.PARAMETER_INTEGER, integer_value=v)
+    if isinstance(v, float):
+        return ParameterValue(type=T.PARAMETER_DOUBLE, double_value=v)
+    if isinstance(v, str):
+        return ParameterValue(type=T.PARAMETER_STRING, string_value=v)
+    if all(isinstance(x, str) for x in v) and v:
+        return ParameterValue(type=T.PARAMETER_STRING_ARRAY, string_array_value=v)
+    if all(isinstance(x, int) and not isinstance(x, bool) for x in v) and v:
+        return ParameterValue(type=T.PARAMETER_INTEGER_ARRAY, integer_array_value=v)
+    return ParameterValue(type=T.PARAMETER_DOUBLE_ARRAY, double_array_value=[float(x) for x in v])
+
+
+def set_parameters(node, executor, service: str, params: dict, timeout: float = 10.0):
+    """SetParameters on `service` (e.g. '/lip_node/set_parameters'); returns the per-parameter results."""
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import SetParameters
+    client = node.create_client(SetParameters, service)
+    assert client.wait_for_service(timeout_sec=10)
+    req = SetParameters.Request(parameters=[Parameter(name=k, value=parameter_value(v)) for k, v in params.items()])
+    future = client.call_async(req)
+    assert spin_for(executor, future.done, timeout)
+    return future.result().results

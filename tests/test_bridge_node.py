@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from conftest import spin_for
+from conftest import set_parameters, spin_for
 from conftest_firmware import EmulatedChip, reference_pulses
 from watschel_core.names import TOPIC
 from watschel_core.ros import sequence_qos
@@ -97,20 +97,7 @@ def test_node_over_dds(tmp_path, start_node, ros_node, servos, geometry):
 
 
 def _set(node, ex, **params):
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
-    client = node.create_client(SetParameters, "/servo_bridge_node/set_parameters")
-    assert client.wait_for_service(timeout_sec=10)
-    req = SetParameters.Request()
-    for name, v in params.items():
-        if isinstance(v, int):
-            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=v)
-        else:
-            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
-        req.parameters.append(Parameter(name=name, value=pv))
-    future = client.call_async(req)
-    assert spin_for(ex, future.done, 10)
-    return future.result().results
+    return set_parameters(node, ex, "/servo_bridge_node/set_parameters", params)
 
 
 def test_node_parameters(tmp_path, start_node, ros_node):

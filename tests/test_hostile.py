@@ -33,7 +33,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from conftest import ROOT, NodeProcess
+from conftest import ROOT, NodeProcess, parameter_value
 from watschel_core.config import ConfigError, load_geometry
 from watschel_core.messages import split_seconds, trajectory_msg
 from watschel_core.numbers import number
@@ -321,21 +321,7 @@ def yaml_text(v) -> str:
     return str(v)
 
 
-def parameter_value(v) -> ParameterValue:
-    T = ParameterType
-    if isinstance(v, bool):
-        return ParameterValue(type=T.PARAMETER_BOOL, bool_value=v)
-    if isinstance(v, int):
-        return ParameterValue(type=T.PARAMETER_INTEGER, integer_value=v)
-    if isinstance(v, float):
-        return ParameterValue(type=T.PARAMETER_DOUBLE, double_value=v)
-    if isinstance(v, str):
-        return ParameterValue(type=T.PARAMETER_STRING, string_value=v)
-    if all(isinstance(x, str) for x in v) and v:
-        return ParameterValue(type=T.PARAMETER_STRING_ARRAY, string_array_value=v)
-    if all(isinstance(x, int) and not isinstance(x, bool) for x in v) and v:
-        return ParameterValue(type=T.PARAMETER_INTEGER_ARRAY, integer_array_value=v)
-    return ParameterValue(type=T.PARAMETER_DOUBLE_ARRAY, double_array_value=[float(x) for x in v])
+
 
 
 def python_value(pv: ParameterValue):

@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import GetParameters
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import ROOT, spin_for
+from conftest import ROOT, set_parameters, spin_for
 from watschel_core.names import POSE_NAMES, TASK_TOPIC
 from watschel_core.ros import sequence_qos
 from watschel_core.sequence import KeyframeSequence, trajectory_arrays
@@ -59,24 +59,7 @@ def test_lip_node_publishes_plan_path_and_sequence(start_node, ros_node):
 
 
 def _set(node, ex, params):
-    client = node.create_client(SetParameters, "/lip_node/set_parameters")
-    assert client.wait_for_service(timeout_sec=10)
-    req = SetParameters.Request()
-    for name, value in params.items():
-        if isinstance(value, bool):
-            pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
-        elif isinstance(value, str):
-            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-        elif isinstance(value, list):
-            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
-        elif isinstance(value, int):
-            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
-        else:
-            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-        req.parameters.append(Parameter(name=name, value=pv))
-    future = client.call_async(req)
-    assert spin_for(ex, future.done, 10)
-    return future.result().results
+    return set_parameters(node, ex, "/lip_node/set_parameters", params)
 
 
 def test_lip_node_republishes_on_parameter_change_and_rejects_bad_values(start_node, ros_node):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import ROOT, spin_for
+from conftest import ROOT, set_parameters, spin_for
 from watschel_core.messages import trajectory_msg
 from watschel_core.names import POSE_NAMES, TASK_TOPIC, TOPIC
 from watschel_core.ros import sequence_qos
@@ -119,25 +119,7 @@ def test_publisher_republishes_on_parameter_change(start_node, ros_node):
 
 
 def _set_params(node, ex, service, params):
-    """SetParameters on `service` with python values typed as ROS would type them; returns the results."""
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
-    client = node.create_client(SetParameters, service)
-    assert client.wait_for_service(timeout_sec=10)
-    req = SetParameters.Request()
-    for name, v in params.items():
-        if isinstance(v, bool):
-            pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=v)
-        elif isinstance(v, int):
-            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=v)
-        elif isinstance(v, float):
-            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
-        else:
-            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
-        req.parameters.append(Parameter(name=name, value=pv))
-    future = client.call_async(req)
-    assert spin_for(ex, future.done, 20)
-    return future.result().results
+    return set_parameters(node, ex, service, params, timeout=20)
 
 
 def _get_param(node, ex, service, name):
