@@ -4,6 +4,7 @@
     watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json]
     watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
+    watschel-sim identify STEP.csv [--dry-run] [--json]   (watschel_sim.identify.main)
 
 To add a subcommand (`walk`, `tune`, ...): write `def add_<name>(sub)` that creates its parser with
 `sub.add_parser(...)` and sets `func=` to a function(args) -> int, and append it to SUBCOMMANDS.
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import tempfile
@@ -140,6 +142,19 @@ def add_render(sub) -> None:
 
 
 # ---------------------------------------------------------------------- walk
+SERVO_OPTIONS = {"speed": "--servo-speed", "latency_frames": "--latency-frames"}
+
+
+def _servo(args):
+    """The twin's servo (load_servo()) with --servo-speed (deg/s) and --latency-frames, each checked against
+    its plausible range in config/twin.yaml (servo.ranges)."""
+    from .model import load_servo, load_twin_config
+
+    cfg = load_twin_config()
+    speed = None if args.servo_speed is None else math.radians(args.servo_speed)
+    return cfg.servo_ranges.pick(load_servo(cfg), SERVO_OPTIONS, speed=speed, latency_frames=args.latency_frames)
+
+
 def cmd_walk(args) -> int:
     gait = _gait(args)
     writable_dir(args.out, "--out")
@@ -148,6 +163,7 @@ def cmd_walk(args) -> int:
     from .report import summary, write_report
     from .walk import EPISODE_S, MAX_EPISODE_S, headline, plan_episode, walk
 
+    servo = _servo(args)
     settle = bounded(args.settle, "--settle", low=0, high=MAX_EPISODE_S, unit="s")
     duration = None
     if args.cycles is None:
@@ -156,7 +172,8 @@ def cmd_walk(args) -> int:
         plan_episode(gait, args.profile, args.cycles, duration, settle)  # the length, before a twin is built
     except ValueError as e:
         raise bad("--cycles" if duration is None else "--duration", e) from None
-    result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle)
+    result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle,
+                  servo=servo)
     files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video)
     s = summary(result)
     if args.json:
@@ -178,6 +195,10 @@ def add_walk(sub) -> None:
                         "ignored with --cycles, which plays start, N cycles and end)")
     p.add_argument("--settle", type=option(low=0, unit="s"), default=0.5, help="s after the end keyframes (with --cycles)")
     p.add_argument("--out", default="out/walk", help="report folder (default out/walk)")
+    p.add_argument("--servo-speed", type=option(low=0, low_open=True, unit="deg/s"), default=None, metavar="DEG_S",
+                   help="servo speed limit in deg/s (default: the twin's servo; range: config/twin.yaml servo.ranges)")
+    p.add_argument("--latency-frames", type=option(integer=True, low=0), default=None, metavar="N",
+                   help="servo latency in 20 ms frames (default: the twin's servo; range: config/twin.yaml)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (no OpenGL needed)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -333,7 +354,24 @@ def add_feet(sub) -> None:
     p.set_defaults(func=cmd_feet)
 
 
-SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet]
+# ---------------------------------------------------------------------- identify
+def cmd_identify(args) -> int:
+    from .identify import main as identify_main
+
+    return identify_main(args.rest, prog="watschel-sim identify")
+
+
+def add_identify(sub) -> None:
+    # The options are identify's own (watschel_sim.identify.add_arguments), parsed by its main: that module
+    # imports mujoco, which must not happen while the parser is built (render.select_gl first). This parser
+    # has no option prefix, so it hands every word, options included, to identify's.
+    p = sub.add_parser("identify", add_help=False, prefix_chars="\x00", help="fit the servo model to a recorded step response "
+                       "(STEP.csv: time, commanded pulse, horn angle) and write config/servo_identified.yaml")
+    p.add_argument("rest", nargs="*", help="STEP.csv and identify's options (--help)")
+    p.set_defaults(func=cmd_identify)
+
+
+SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_identify]
 
 
 def build_parser() -> argparse.ArgumentParser:

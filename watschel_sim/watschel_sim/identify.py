@@ -37,6 +37,7 @@ import numpy as np
 from mujoco import rollout
 from scipy.optimize import least_squares
 
+from watschel_core.cli import Parser
 from watschel_core.config import ConfigError, ServoCalibration, config_dir, load_geometry, load_servos
 from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
@@ -398,7 +399,7 @@ def run(args) -> int:
 
 
 def main(argv=None, prog: str = "python -m watschel_sim.identify") -> int:
-    ap = argparse.ArgumentParser(prog=prog, description="fit the twin's servo model to a recorded step response")
+    ap = Parser(prog=prog, description="fit the twin's servo model to a recorded step response")
     add_arguments(ap)
     args = ap.parse_args(argv)
     try:

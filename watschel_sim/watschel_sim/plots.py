@@ -1,7 +1,8 @@
 """The paper's evaluation figures from a WalkResult (matplotlib, headless Agg backend).
 
 Fig. 14: the twin's gCoM in the x-y plane (blue) over the LIP's gCoM (red) and its modified
-footsteps p*; Fig. 15: y(t) of both; Fig. 16: the CoM height z(t) of the twin and the LIP's z_c.
+footsteps p*; Fig. 15: y(t) of both; Fig. 16: the CoM height z(t) of the twin and the LIP's z_c. Beyond the paper,
+fig_reach_clearance: the keyframe reach per commanded segment and each sole's clearance over time.
 """
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ from pathlib import Path
 import numpy as np
 
 TWIN_COLOR, LIP_COLOR = "tab:blue", "tab:red"
+FOOT_COLORS = {"right": "tab:orange", "left": "tab:green"}
+REACH_GOAL, CLEARANCE_GOAL_M = 0.8, 0.002   # issue 11's bars: 80 % of every move, 2 mm of lift every step
 
 
 def _plt():
@@ -90,8 +93,38 @@ def fig16(result, path):
     return _finish(fig, ax, result, "Fig. 16: height of the CoM" + extra, path, "t (s)", "CoM z (cm)", -0.2, 2)
 
 
+def fig_reach_clearance(result, path):
+    """Top: keyframe reach per commanded segment (at its end time); bottom: both soles' clearance over time."""
+    plt = _plt()
+    run, m = result.run, result.metrics
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.5), dpi=110, sharex=True)
+    seg = m["keyframe_reach"]["segments"]
+    ax1.plot([x["t_end_s"] for x in seg], [x["reach"] * 100 for x in seg], "o-", color=TWIN_COLOR, ms=3, lw=0.7,
+             label="reach of the commanded joint travel")
+    ax1.axhline(REACH_GOAL * 100, color="0.4", ls="--", lw=0.8, label=f"{REACH_GOAL:.0%}")
+    ax1.set_ylabel("keyframe reach (%)")
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=8, loc="lower right")
+    lo = m["keyframe_reach"]["min"]
+    ax1.set_title(_title(result, "Keyframe reach and foot clearance" + (f"; reach min {lo:.0%}" if lo is not None
+                                                                          else "")), fontsize=9)
+    if run.clearance is not None:
+        for j, side in enumerate(FOOT_COLORS):
+            ax2.plot(run.time, run.clearance[:, j] * 1000, color=FOOT_COLORS[side], lw=0.8, label=f"{side} sole")
+    ax2.axhline(CLEARANCE_GOAL_M * 1000, color="0.4", ls="--", lw=0.8, label=f"{CLEARANCE_GOAL_M * 1000:g} mm")
+    ax2.set_xlabel("t (s)")
+    ax2.set_ylabel("lowest sole point above floor (mm)")
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8, loc="upper right", ncol=3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
+
+
 def write_figures(result, out) -> dict:
     out = Path(out)
-    return {"fig14_png": fig14(result, out / "fig14_gcom_xy.png"),
+    return {"fig_reach_clearance_png": fig_reach_clearance(result, out / "fig_reach_clearance.png"),
+            "fig14_png": fig14(result, out / "fig14_gcom_xy.png"),
             "fig15_png": fig15(result, out / "fig15_gcom_y.png"),
             "fig16_png": fig16(result, out / "fig16_com_z.png")}

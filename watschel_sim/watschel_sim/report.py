@@ -139,6 +139,7 @@ class Recording:
             starts = cycle_start_times(gait, profile, names)
         z0 = standing_height(run, float(self.seq.times[0])) if len(self.seq) > 1 else self.com_z
         result = WalkResult(run=run, gait=gait, profile=profile, foot=foot, names=names, key_times=self.seq.times,
+                            key_angles=np.asarray(self.seq.positions, float),
                             cycle_starts=starts, standing_com_z=z0)
         result.metrics = walk_metrics(result)
         compare_with_lip(result)

@@ -30,6 +30,7 @@ from mujoco import rollout
 
 from watschel_core.config import Geometry, ServoCalibration, load_geometry, load_servos
 from watschel_core.frames import FramePlayback, hold_pulses
+from watschel_core.names import LEG_NAMES
 
 from .description import load_feet
 from .model import (
@@ -49,6 +50,8 @@ from .model import (
 
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 TARGETS = ("frames", "continuous")   # where the servo targets come from: the firmware's frames, or sample(t)
+FLOOR_GEOM = "floor"                 # the scene's floor plane (urdf/scene.xml)
+CLEARANCE_CUTOFF = 0.2               # m, geomdist sensors report at most this (the robot is 0.135 m tall)
 _INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 
 
@@ -73,6 +76,7 @@ class Run:
     base_quat: np.ndarray   # (N, 4) hip orientation (w, x, y, z)
     contacts: np.ndarray    # (N, 2) bool, right / left foot touches the floor
     torque: np.ndarray      # (N, 4) actuator torques (N m)
+    clearance: np.ndarray | None = None  # (N, 2) m, right / left sole's lowest point above the floor (< 0: sunk in)
     hinge_names: list = field(default_factory=list)
     foot: str = ""
     servo: ServoModel | None = None   # the servo model it ran with
@@ -109,12 +113,34 @@ class Run:
         arrays = {k: np.concatenate([getattr(r, k) for r in runs]) for k in
                   ("time", "target", "ctrl", "joints", "joint_vel", "hinges", "gcom", "com_z", "base_pos",
                    "base_quat", "contacts", "torque")}
+        arrays["clearance"] = (np.concatenate([r.clearance for r in runs])
+                               if all(r.clearance is not None for r in runs) else None)
         last = runs[-1]
         return Run(**arrays, hinge_names=first.hinge_names, foot=first.foot, servo=first.servo,
                    target_source=first.target_source, fell=any(r.fell for r in runs),
                    fall_time=next((r.fall_time for r in runs if r.fell), None), blew_up=any(r.blew_up for r in runs),
                    message=next((r.message for r in runs if r.message != "ok"), last.message),
                    wall_time=sum(r.wall_time for r in runs))
+
+
+def sole_geom(side: str) -> str:
+    """The collision geom of a foot's sole in the generated MJCF (watschel_sim.mjcf)."""
+    return f"{side}_foot_collision"
+
+
+def add_clearance_sensors(spec: mujoco.MjSpec) -> bool:
+    """Add one geomdist sensor per foot (sole collision geom to the floor plane: the height of the sole's
+    lowest point, as lowest_sole_point) to `spec`, once; False where it has no floor or no soles (a rig)."""
+    geoms = {g.name for g in spec.geoms}
+    if FLOOR_GEOM not in geoms or any(sole_geom(s) not in geoms for s in LEG_NAMES):
+        return False
+    have = {s.name for s in spec.sensors}
+    for side in LEG_NAMES:
+        if f"{side}_sole_clearance" not in have:
+            spec.add_sensor(name=f"{side}_sole_clearance", type=mujoco.mjtSensor.mjSENS_GEOMDIST,
+                            objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=sole_geom(side),
+                            reftype=mujoco.mjtObj.mjOBJ_GEOM, refname=FLOOR_GEOM, cutoff=CLEARANCE_CUTOFF)
+    return True
 
 
 def tilt_of(quat) -> np.ndarray:
@@ -178,6 +204,7 @@ class Twin:
             if config is not None:
                 apply_config(spec, config, self.geometry)
         self.spec = spec
+        self._clearance = add_clearance_sensors(spec)   # Run.clearance, recorded by the rollout itself
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.joint_names = list(self.geometry.joint_names)
@@ -377,6 +404,8 @@ class Twin:
                    contacts=np.column_stack([sens[:, s["right_foot_touch"]][:, 0] > 0,
                                              sens[:, s["left_foot_touch"]][:, 0] > 0]),
                    torque=np.column_stack([sens[:, s[f"{j}_torque"]][:, 0] for j in self.joint_names]),
+                   clearance=np.column_stack([sens[:, s[f"{side}_sole_clearance"]][:, 0] for side in LEG_NAMES])
+                   if self._clearance else None,
                    hinge_names=list(self.hinge_names), foot=self.foot, servo=self._servo,
                    target_source=self.target_source)
 

@@ -20,11 +20,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from watschel_core.config import load_servos
+from watschel_core.names import LEG_NAMES
 from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import Gait, gait_path, load_gait
 
 from .evaluate import compare_with_lip, gcom_at
+from .model import ServoModel
 from .twin import Run, Twin
 
 EPISODE_S = 5.0            # s, the paper's episode (III-B: 8.5 s to 13.5 s of its run)
@@ -32,6 +35,8 @@ MAX_EPISODE_S = 600.0      # s, the longest episode: its 1 ms recording takes ab
 PAPER_DISTANCE_M = 0.035   # m travelled by the paper's twin in that episode (0.35 units / 100)
 PAPER_SPEED_M_S = 0.007    # m/s, the paper's walking speed (0.7 cm/s)
 FACTORS = ("friction", "mass", "servo_speed")
+PAPER_WINDOW_S = (8.5, 13.5)  # s of the paper's run whose distance it reports (III-B)
+MIN_TRAVEL_RAD = 1e-3      # rad, a segment commanding less joint travel than this has no keyframe reach
 
 
 @dataclass(frozen=True)
@@ -52,10 +57,11 @@ class Perturbation:
         return ", ".join(parts) or "nominal"
 
 
-def perturbed_twin(foot: str | None = None, perturbation: Perturbation | None = None, targets: str = "frames") -> Twin:
-    """A fresh Twin of `foot` (servo targets from the firmware's frames, or "continuous") with the perturbation
-    applied to its compiled model."""
-    twin = Twin(foot, targets=targets)
+def perturbed_twin(foot: str | None = None, perturbation: Perturbation | None = None, targets: str = "frames",
+                   servo: ServoModel | None = None) -> Twin:
+    """A fresh Twin of `foot` (servo targets from the firmware's frames, or "continuous"; `servo`, default
+    load_servo()) with the perturbation applied to its compiled model."""
+    twin = Twin(foot, targets=targets, servo=servo)
     p = perturbation or Perturbation()
     m = twin.model
     if p.friction != 1.0:
@@ -137,6 +143,7 @@ class WalkResult:
     cycle_starts: np.ndarray  # (C+1,) s, start of every cycle and end of the last one
     standing_com_z: float    # m, CoM height standing (settled) before the walk
     perturbation: Perturbation = field(default_factory=Perturbation)
+    key_angles: np.ndarray | None = None  # (K, 4) rad, the commanded keyframe joint angles (names order)
     metrics: dict = field(default_factory=dict)
     comparison: dict = field(default_factory=dict)
     reference: object = None  # evaluate.LipReference once compared
@@ -190,19 +197,23 @@ def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_o
 
 def walk(gait="paper", profile: str = "sim", foot: str | None = None, cycles: int | None = None,
          duration: float | None = None, settle: float = 0.5, twin: Twin | None = None,
-         perturbation: Perturbation | None = None, compare: bool = True) -> WalkResult:
-    """One walking episode and its metrics (and, with compare, the LIP reference and comparison)."""
+         perturbation: Perturbation | None = None, compare: bool = True, servo: ServoModel | None = None) -> WalkResult:
+    """One walking episode and its metrics (and, with compare, the LIP reference and comparison).
+
+    servo: the servo model of the twin built here (default load_servo(); ignored with `twin`).
+    """
     g = gait if isinstance(gait, Gait) else load_gait(gait_path(gait))
     g.durations(profile)
     plan_episode(g, profile, cycles, duration, settle if duration is None else 0.0)  # bad input fails before a twin
     if twin is None:
-        twin = perturbed_twin(foot, perturbation)
+        twin = perturbed_twin(foot, perturbation, servo=servo)
+    poses = g.joint_poses(twin.geometry)
     run, names, key_times = play_gait(twin, g, profile, cycles=cycles, duration=duration,
-                                      settle=settle if duration is None else 0.0)
+                                      settle=settle if duration is None else 0.0, poses=poses)
     z0 = standing_height(run, float(key_times[0]))
     result = WalkResult(run=run, gait=g, profile=profile, foot=twin.foot, names=names, key_times=key_times,
                         cycle_starts=cycle_start_times(g, profile, names), standing_com_z=z0,
-                        perturbation=perturbation or Perturbation())
+                        perturbation=perturbation or Perturbation(), key_angles=np.array([poses[n] for n in names]))
     result.metrics = walk_metrics(result)
     if compare:
         compare_with_lip(result)
@@ -228,6 +239,68 @@ def cycle_start_times(gait: Gait, profile: str, names: list[str]) -> np.ndarray:
     return np.array(starts)
 
 
+def _at(run: Run, t: float) -> int:
+    """Index of the recorded step at time t (clipped to the run)."""
+    return min(max(int(np.searchsorted(run.time, t - 1e-9)), 0), len(run.time) - 1)
+
+
+def keyframe_reach(result: WalkResult) -> dict:
+    """Per commanded segment, the fraction of its commanded joint travel the joints reached.
+
+    Segment k commands the joints from keyframe k-1's angles a (segment 0: the recorded start) to
+    keyframe k's angles b by its end time t_k. Its reach is the projection of the recorded joint
+    angles q at t_k + the servo's latency onto the commanded travel: (q - a) . (b - a) / |b - a|^2
+    (1: arrived, 0: still at a, > 1: past b). Segments commanding less than MIN_TRAVEL_RAD, or ending
+    after the run, are left out.
+    """
+    run, q_key = result.run, result.key_angles
+    if q_key is None or not len(run.time):
+        return {"segments": [], "min": None}
+    delay = run.servo.latency_frames * load_servos().frame_period if run.servo is not None else 0.0
+    segments = []
+    for k, (name, t) in enumerate(zip(result.names, result.key_times)):
+        a = run.joints[0] if k == 0 else q_key[k - 1]
+        travel = q_key[k] - a
+        if float(np.linalg.norm(travel)) < MIN_TRAVEL_RAD or t + delay > run.duration + 1e-9:
+            continue
+        q = run.joints[_at(run, t + delay)]
+        segments.append({"segment": k, "keyframe": name, "t_end_s": float(t),
+                         "commanded_rad": float(np.linalg.norm(travel)),
+                         "reach": float((q - a) @ travel / (travel @ travel))})
+    return {"segments": segments, "min": min((x["reach"] for x in segments), default=None),
+            "measured_at": "end of segment + servo latency"}
+
+
+def foot_clearance(result: WalkResult) -> dict:
+    """Per step (each foot once in each played cycle): the largest clearance of that foot's sole, its lowest
+    point above the floor (Run.clearance, m), during the cycle; and the minimum over steps."""
+    run = result.run
+    if run.clearance is None:
+        return {"steps": [], "min_m": None}
+    cs = result.cycle_starts[result.cycle_starts <= run.duration + 1e-9]
+    steps = []
+    for i, (t0, t1) in enumerate(zip(cs[:-1], cs[1:])):
+        window = slice(_at(run, t0), _at(run, t1) + 1)
+        for j, side in enumerate(LEG_NAMES):
+            steps.append({"cycle": i, "foot": side, "t0_s": float(t0), "t1_s": float(t1),
+                          "max_m": float(run.clearance[window, j].max())})
+    return {"steps": steps, "min_m": min((x["max_m"] for x in steps), default=None),
+            "episode_max_m": [float(v) for v in run.clearance.max(axis=0)]}
+
+
+def window_distance(run: Run, window=PAPER_WINDOW_S) -> dict:
+    """gCoM x travelled over the paper's steady window (s of the run), or null with the reason."""
+    t0, t1 = window
+    out = {"window_s": list(window), "distance_m": None, "reason": None}
+    if run.fell and run.fall_time is not None and run.fall_time < t1:
+        out["reason"] = f"the twin fell at {run.fall_time:.2f} s, before the window's end"
+    elif run.duration < t1 - 1e-9:
+        out["reason"] = f"the run lasts {run.duration:.2f} s, shorter than the window's end {t1:g} s"
+    else:
+        out["distance_m"] = float(gcom_at(run, t1)[0] - gcom_at(run, t0)[0])
+    return out
+
+
 def walk_metrics(result: WalkResult) -> dict:
     run, g = result.run, result.gait
     if not len(run.time):
@@ -249,6 +322,10 @@ def walk_metrics(result: WalkResult) -> dict:
         "y_drift_m": float(run.gcom[-1, 1] - run.gcom[0, 1]),
         "max_tilt_rad": float(run.tilt.max()),
         "single_support_fraction": float(np.mean(run.contacts.any(axis=1) & ~both)),
+        "double_support_fraction": float(np.mean(both)),
+        "distance_from_standing_m": distance, "distance_window": window_distance(run),
+        "keyframe_reach": keyframe_reach(result), "foot_clearance_m": foot_clearance(result),
+        "servo": dict(run.servo.as_dict(), target_source=run.target_source) if run.servo is not None else None,
         "paper_distance_m": PAPER_DISTANCE_M, "paper_speed_m_s": PAPER_SPEED_M_S,
     }
 
@@ -260,6 +337,13 @@ def headline(s: dict) -> str:
              f"{s['distance_m'] * 100:.2f} cm in {s['duration_s']:.2f} s = {s['speed_m_s'] * 100:.2f} cm/s "
              f"(paper's twin: {PAPER_DISTANCE_M * 100:.1f} cm in 5 s, {PAPER_SPEED_M_S * 100:.1f} cm/s), "
              f"fell: {'yes' if s['fell'] else 'no'}"]
+    reach, lift = (s.get("keyframe_reach") or {}).get("min"), (s.get("foot_clearance_m") or {}).get("min_m")
+    servo = s.get("servo") or {}
+    lines.append(f"keyframe reach min {'-' if reach is None else f'{reach * 100:.0f} %'}, "
+                 f"foot clearance min {'-' if lift is None else f'{lift * 1000:.2f} mm'}, "
+                 f"single support {s['single_support_fraction'] * 100:.0f} % of the time"
+                 + (f"; servo {servo['speed_deg_s']:.0f} deg/s, latency {servo['latency_frames']} frames, "
+                    f"targets {servo['target_source']}" if servo else ""))
     if c:
         lines.append(f"y amplitude twin {c['y_amplitude_twin_m'] * 1000:.1f} mm vs LIP {c['y_amplitude_lip_m'] * 1000:.1f} mm, "
                      f"period twin {c['y_period_twin_s']:.3f} s vs LIP {c['y_period_lip_s']:.3f} s, "
