@@ -107,6 +107,11 @@ def _range_text(param: str, low: float, high: float) -> str:
     return f"[{low:g}, {high:g}] {SERVO_UNITS[param]}"
 
 
+def _shown(v) -> str:
+    """A parameter value for a message; an integer too large for a float by its order of magnitude."""
+    return f"about 1e{len(str(abs(v))) - 1}" if isinstance(v, int) and abs(v) >= 10**15 else f"{v:g}"
+
+
 @dataclass(frozen=True)
 class ServoRanges:
     """The plausible range [low, high] of every ServoModel parameter (twin.yaml `servo.ranges`)."""
@@ -123,7 +128,7 @@ class ServoRanges:
             low, high = self.bounds[p]
             v = getattr(servo, p)
             if not low <= v <= high:
-                shown = f"{v:.6g} rad/s ({math.degrees(v):.4g} deg/s)" if p == "speed" else f"{v:g}"
+                shown = f"{v:.6g} rad/s ({math.degrees(v):.4g} deg/s)" if p == "speed" else _shown(v)
                 raise error(f"{(names or {}).get(p, 'servo ' + p)} must be in {_range_text(p, low, high)}, the "
                             f"plausible range of {self.source or TWIN_FILE} 'servo.ranges.{p}'; got {shown}")
         return servo
@@ -139,9 +144,9 @@ class ServoRanges:
             _servo_number(v, k, names.get(k, f"servo {k}"))
         if not given:
             return servo
+        checked = self.check(servo.replace(**given), names)   # before the label formats a huge integer
         label = ", ".join(f"{names.get(k, k)} {(math.degrees(v) if k == 'speed' else v):g}" for k, v in given.items())
-        return self.check(servo.replace(**given, source=f"{servo.source}; {label}" if servo.source else label),
-                          names)
+        return checked.replace(source=f"{servo.source}; {label}" if servo.source else label)
 
 
 def _load_ranges(d: dict, path) -> ServoRanges:
