@@ -172,3 +172,39 @@ def test_identify_subcommand_fits_and_refuses_in_one_line(tmp_path):
         lines = p.stderr.splitlines()
         assert p.returncode == 2 and len(lines) == 1 and message in lines[0], (args, p.stderr)
         assert lines[0].startswith("watschel-sim identify: error: ")
+
+
+def test_sweep_speed_writes_the_rows_walk_measures(tmp_path):
+    out = tmp_path / "sweep"
+    p = subprocess.run(CLI + ["sweep-speed", "--profiles", "real,sim", "--speeds", "50,400", "--duration", "1.5",
+                              "--workers", "2", "--out", str(out), "--json", "--quiet"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=180)
+    assert p.returncode == 0, p.stderr
+    rows = json.loads(p.stdout)["rows"]
+    assert [(r["profile"], r["servo_speed_deg_s"]) for r in rows] == [("real", 50), ("real", 400), ("sim", 50),
+                                                                       ("sim", 400)]
+    m = _walk(400, profile="real", duration=1.5).metrics
+    r = rows[1]
+    assert r["distance_m"] == m["distance_m"] and r["keyframe_reach_min"] == m["keyframe_reach"]["min"]
+    assert r["foot_clearance_min_m"] == m["foot_clearance_m"]["min_m"] and r["foot"] == "tpu_mat"
+    lines = (out / "sweep_speed.csv").read_text().splitlines()
+    assert lines[0].startswith("profile,foot,servo_speed_deg_s,distance_m") and len(lines) == 5
+    assert float(lines[2].split(",")[3]) == pytest.approx(m["distance_m"])
+    img = imageio.imread(out / "fig_distance_vs_servo_speed.png")
+    assert img.shape[0] > 300 and img.std() > 10
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--speeds", "50,700"], "--speeds must be in [0.872665, 10.472] rad/s ([50, 600] deg/s)"),
+    (["--speeds", "50,,100"], "argument --speeds: must be a comma-separated list of numbers"),
+    (["--speeds", "abc"], "argument --speeds: must be a number > 0 deg/s, got 'abc'"),
+    (["--profiles", "sim,fast"], "argument --profiles: " + str(ROOT / "config/gaits/paper.yaml")
+     + ": no timing profile 'fast'"),
+    (["--profiles", "sim,"], "argument --profiles: an empty profile name"),
+])
+def test_sweep_speed_refuses_in_one_line(tmp_path, args, message):
+    p = subprocess.run(CLI + ["sweep-speed", "--quiet", "--out", str(tmp_path / "x")] + args, capture_output=True,
+                       text=True, cwd=ROOT, timeout=60)
+    lines = p.stderr.splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and message in lines[0], p.stderr
+    assert not (tmp_path / "x" / "sweep_speed.csv").exists()

@@ -4,6 +4,7 @@
     watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json]
     watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
+    watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
     watschel-sim identify STEP.csv [--dry-run] [--json]   (watschel_sim.identify.main)
 
 To add a subcommand (`walk`, `tune`, ...): write `def add_<name>(sub)` that creates its parser with
@@ -354,6 +355,93 @@ def add_feet(sub) -> None:
     p.set_defaults(func=cmd_feet)
 
 
+# ---------------------------------------------------------------------- sweep-speed
+def number_list(**bounds):
+    """An argparse type: comma-separated numbers, each checked as option(**bounds)."""
+    one = option(**bounds)
+
+    def convert(text: str):
+        items = [t.strip() for t in text.split(",")]
+        if not text.strip() or any(not t for t in items):
+            raise argparse.ArgumentTypeError(f"must be a comma-separated list of numbers, got {text!r}")
+        return [one(t) for t in items]
+
+    convert.__name__ = "list"
+    return convert
+
+
+def cmd_sweep_speed(args) -> int:
+    from tqdm import tqdm
+
+    from .plots import fig_distance_vs_speed
+    from .report import write_sweep_csv
+    from .tune import MAX_WORKERS, pool_context
+    from .walk import MAX_EPISODE_S, SWEEP_SPEEDS_DEG_S, sweep_episode, sweep_servo
+
+    profiles = [p.strip() for p in args.profiles.split(",")]
+    gait = _gait(argparse.Namespace(gait=args.gait, profile=profiles[0] or "sim"))
+    for p in profiles:
+        if not p:
+            raise bad("--profiles", f"an empty profile name in {args.profiles!r}")
+        try:
+            gait.durations(p)
+        except ValueError as e:
+            raise bad("--profiles", e) from None
+    bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
+    bounded(args.workers, "--workers", low=0, high=MAX_WORKERS, integer=True)
+    speeds = SWEEP_SPEEDS_DEG_S if args.speeds is None else args.speeds
+    for v in speeds:
+        sweep_servo(v, "--speeds")   # each in twin.yaml's plausible range
+    writable_dir(args.out, "--out")
+    jobs = [(args.gait, p, v, args.foot, args.duration) for p in profiles for v in speeds]
+    workers = min(len(jobs), args.workers or os.cpu_count() or 1)
+    rows = []
+    with tqdm(total=len(jobs), desc="sweep-speed", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar:
+        if workers == 1:
+            for job in jobs:
+                rows.append(sweep_episode(job))
+                bar.update(1)
+        else:
+            with pool_context().Pool(workers) as pool:
+                for row in pool.imap(sweep_episode, jobs):
+                    rows.append(row)
+                    bar.update(1)
+    csv_path = write_sweep_csv(rows, Path(args.out) / "sweep_speed.csv")
+    png = fig_distance_vs_speed(rows, Path(args.out) / "fig_distance_vs_servo_speed.png",
+                                f"gait {gait.name}, foot {rows[0]['foot']}: distance in "
+                                f"{args.duration:g} s against the servo speed")
+    if args.json:
+        print(json.dumps({"rows": rows, "csv": str(csv_path), "png": png}, indent=2))
+        return 0
+    print(f"| profile | servo | distance ({args.duration:g} s) | reach min | clearance min | single support | fell |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for r in rows:
+        reach, lift = r["keyframe_reach_min"], r["foot_clearance_min_m"]
+        print(f"| `{r['profile']}` | {r['servo_speed_deg_s']:g} deg/s | {r['distance_m'] * 1000:.1f} mm | "
+              f"{'-' if reach is None else f'{reach:.2f}'} | {'-' if lift is None else f'{lift * 1000:.2f} mm'} | "
+              f"{r['single_support_fraction'] * 100:.0f} % | "
+              + (f"yes, at {r['fall_time_s']:.2f} s" if r["fell"] else "no") + " |")
+    print(f"wrote {csv_path}, {png}")
+    return 0
+
+
+def add_sweep_speed(sub) -> None:
+    p = sub.add_parser("sweep-speed", help="distance, keyframe reach, foot clearance against the servo speed, per "
+                       "timing profile of a gait: a CSV and a PNG")
+    p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
+    p.add_argument("--profiles", default="sim,real", help="comma-separated timing profiles (default sim,real)")
+    p.add_argument("--speeds", type=number_list(low=0, low_open=True, unit="deg/s"),
+                   default=None, help="comma-separated servo speeds in deg/s (default: walk.SWEEP_SPEEDS_DEG_S, "
+                                      "issue 11's five from 50 to 600; range: config/twin.yaml servo.ranges)")
+    _foot_arg(p)
+    p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0, help="s per episode")
+    p.add_argument("--out", default="out/sweep", help="folder of sweep_speed.csv and the PNG (default out/sweep)")
+    p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep_speed)
+
+
 # ---------------------------------------------------------------------- identify
 def cmd_identify(args) -> int:
     from .identify import main as identify_main
@@ -371,7 +459,7 @@ def add_identify(sub) -> None:
     p.set_defaults(func=cmd_identify)
 
 
-SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_identify]
+SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_identify]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -128,3 +128,26 @@ def write_figures(result, out) -> dict:
             "fig14_png": fig14(result, out / "fig14_gcom_xy.png"),
             "fig15_png": fig15(result, out / "fig15_gcom_y.png"),
             "fig16_png": fig16(result, out / "fig16_com_z.png")}
+
+
+def fig_distance_vs_speed(rows: list[dict], path, title: str):
+    """Distance of each timing profile against the servo speed (walk.sweep_episode rows); x marks a fall."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    for profile in dict.fromkeys(r["profile"] for r in rows):
+        mine = sorted((r for r in rows if r["profile"] == profile), key=lambda r: r["servo_speed_deg_s"])
+        v = [r["servo_speed_deg_s"] for r in mine]
+        line, = ax.plot(v, [r["distance_m"] * 100 for r in mine], "o-", lw=1, ms=4, label=f"profile {profile}")
+        fell = [r for r in mine if r["fell"]]
+        ax.plot([r["servo_speed_deg_s"] for r in fell], [r["distance_m"] * 100 for r in fell], "x",
+                color=line.get_color(), ms=10, mew=2, label=f"{profile}: fell" if fell else None)
+    ax.axhline(0, color="0.5", lw=0.7)
+    ax.set_xlabel("servo speed (deg/s)")
+    ax.set_ylabel("distance (cm)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)

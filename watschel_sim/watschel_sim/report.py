@@ -27,7 +27,7 @@ from .evaluate import compare_with_lip
 from .plots import write_figures
 from .render import select_gl, write_video
 from .twin import Run, Twin
-from .walk import WalkResult, cycle_start_times, standing_height, walk_metrics
+from .walk import SWEEP_COLUMNS, WalkResult, cycle_start_times, standing_height, walk_metrics
 
 CSV_COLUMNS = ["t_s", "gcom_x_m", "gcom_y_m", "com_z_m", "hip_x_m", "hip_y_m", "hip_z_m", "tilt_rad",
                "right_contact", "left_contact", "lip_x_m", "lip_y_m", "lip_z_m"]
@@ -85,6 +85,17 @@ def write_report(result: WalkResult, out, plots: bool = True, video: bool = True
     s["files"] = {k: os.path.basename(v) for k, v in files.items()}
     files["summary_json"] = write_summary(s, out)
     return files
+
+
+def write_sweep_csv(rows: list[dict], path) -> Path:
+    """The servo-speed sweep (walk.sweep_episode rows), one row per profile and speed (SWEEP_COLUMNS)."""
+    path = Path(path)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(SWEEP_COLUMNS)
+        for r in rows:
+            w.writerow(["" if r[k] is None else (int(r[k]) if isinstance(r[k], bool) else r[k]) for k in SWEEP_COLUMNS])
+    return path
 
 
 # ---------------------------------------------------------------------- twin_node: a played sequence

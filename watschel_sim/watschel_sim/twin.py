@@ -17,6 +17,10 @@ The servo model (`Twin.servo`, watschel_sim.model.ServoModel) then delays the pu
 ignores changes within its deadband, limits the set point's speed, and its actuator's gain, damping
 and torque limit act on the joint. Stepping runs in C (mujoco.rollout) in chunks, so a run is fast
 and a fall or blow-up ends it early.
+
+Besides the model's own sensors, a Twin adds one `geomdist` sensor per foot to its model (sole
+collision mesh to the floor plane, `add_clearance_sensors`), so the rollout records each sole's
+lowest point above the floor every step (`Run.clearance`) at no Python cost.
 """
 from __future__ import annotations
 

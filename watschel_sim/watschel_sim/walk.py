@@ -27,7 +27,7 @@ from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import Gait, gait_path, load_gait
 
 from .evaluate import compare_with_lip, gcom_at
-from .model import ServoModel
+from .model import ServoModel, load_servo, load_twin_config
 from .twin import Run, Twin
 
 EPISODE_S = 5.0            # s, the paper's episode (III-B: 8.5 s to 13.5 s of its run)
@@ -350,3 +350,25 @@ def headline(s: dict) -> str:
                      f"x deviation RMS {c['x_deviation_rms_m'] * 1000:.1f} mm (max {c['x_deviation_max_m'] * 1000:.1f} mm), "
                      f"z variation {c['z_variation_twin_m'] * 1000:.1f} mm peak-to-peak (LIP: 0)")
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------- servo-speed sweep
+SWEEP_SPEEDS_DEG_S = (50.0, 100.0, 200.0, 400.0, 600.0)   # issue 11's nominal servo speeds
+SWEEP_COLUMNS = ("profile", "foot", "servo_speed_deg_s", "distance_m", "keyframe_reach_min", "foot_clearance_min_m",
+                 "single_support_fraction", "fell", "fall_time_s")
+
+
+def sweep_servo(deg_s: float, name: str = "servo speed") -> ServoModel:
+    """load_servo() with its speed set to deg_s, checked against twin.yaml's plausible range (`name` in errors)."""
+    servo = load_servo()
+    return load_twin_config().servo_ranges.pick(servo, {"speed": name}, speed=math.radians(deg_s))
+
+
+def sweep_episode(job) -> dict:
+    """One row of the sweep: job = (gait, profile, servo speed deg/s, foot, duration s); a pool worker."""
+    gait, profile, deg_s, foot, duration = job
+    m = walk(gait, profile, foot=foot, duration=duration, compare=False, servo=sweep_servo(deg_s)).metrics
+    return {"profile": profile, "foot": m["foot"], "servo_speed_deg_s": float(deg_s), "distance_m": m["distance_m"],
+            "keyframe_reach_min": m["keyframe_reach"]["min"], "foot_clearance_min_m": m["foot_clearance_m"]["min_m"],
+            "single_support_fraction": m["single_support_fraction"], "fell": m["fell"],
+            "fall_time_s": m["fall_time_s"]}
