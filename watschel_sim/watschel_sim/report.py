@@ -27,7 +27,7 @@ from .evaluate import compare_with_lip
 from .plots import write_figures
 from .render import select_gl, write_video
 from .twin import Run, Twin
-from .walk import WalkResult, cycle_start_times, standing_height, walk_metrics
+from .walk import SWEEP_COLUMNS, WalkResult, cycle_start_times, standing_height, walk_metrics
 
 CSV_COLUMNS = ["t_s", "gcom_x_m", "gcom_y_m", "com_z_m", "hip_x_m", "hip_y_m", "hip_z_m", "tilt_rad",
                "right_contact", "left_contact", "lip_x_m", "lip_y_m", "lip_z_m"]
@@ -87,6 +87,17 @@ def write_report(result: WalkResult, out, plots: bool = True, video: bool = True
     return files
 
 
+def write_sweep_csv(rows: list[dict], path) -> Path:
+    """The servo-speed sweep (walk.sweep_episode rows), one row per profile and speed (SWEEP_COLUMNS)."""
+    path = Path(path)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(SWEEP_COLUMNS)
+        for r in rows:
+            w.writerow(["" if r[k] is None else (int(r[k]) if isinstance(r[k], bool) else r[k]) for k in SWEEP_COLUMNS])
+    return path
+
+
 # ---------------------------------------------------------------------- twin_node: a played sequence
 def match_gait(seq: KeyframeSequence, gait: Gait, profile: str) -> list[str] | None:
     """The gait's keyframe names if `seq`'s times are the gait's (profile) for some cycle count, else None."""
@@ -139,6 +150,7 @@ class Recording:
             starts = cycle_start_times(gait, profile, names)
         z0 = standing_height(run, float(self.seq.times[0])) if len(self.seq) > 1 else self.com_z
         result = WalkResult(run=run, gait=gait, profile=profile, foot=foot, names=names, key_times=self.seq.times,
+                            key_angles=np.asarray(self.seq.positions, float),
                             cycle_starts=starts, standing_com_z=z0)
         result.metrics = walk_metrics(result)
         compare_with_lip(result)
