@@ -1,6 +1,7 @@
 """The twin walks (issue 5): the paper gait with the tuned `sim` profile, metrics, LIP comparison, report, CLI."""
 import dataclasses
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -11,6 +12,8 @@ import pytest
 
 from conftest import ROOT
 from watschel_keyframes.gait import GaitError, load_gait
+from watschel_lip.config import load_config
+from watschel_sim.evaluate import compare_with_lip
 from watschel_sim.tune import TuneSettings, tune, write_profile
 from watschel_sim.twin import Twin
 from watschel_sim.walk import (
@@ -86,23 +89,45 @@ def test_chunked_playback_equals_one_sequence(geometry):
             assert np.abs(chunked.gcom - one.gcom).max() < 0.005
 
 
-def test_lip_reference_is_matched_to_the_gait(episode, geometry):
-    ref, c = episode.reference, episode.comparison
-    cyc = episode.gait.cycle_duration("sim")
-    assert ref.t_sup == pytest.approx(cyc / 2) and ref.s_y == pytest.approx(geometry.l3)
-    assert ref.z_c == pytest.approx(episode.standing_com_z)
-    assert 0.0 <= c["y_lag_s"] < cyc
-    # a real LIP plan: p*^(n) alternate sides l3 apart (the walk stays on the primitive)
-    fs = ref.plan.modified
-    assert np.all(np.sign(fs[:-2, 1]) == -np.sign(fs[1:-1, 1]))
-    # the paper's words, in numbers: the same sway period, a similar amplitude, z nearly constant
-    assert c["y_period_lip_s"] == pytest.approx(cyc, rel=0.05)
-    assert c["y_period_twin_s"] == pytest.approx(c["y_period_lip_s"], rel=0.1)
-    assert 0.5 < c["y_amplitude_ratio"] < 2.0
-    assert c["z_variation_twin_m"] < 0.01 and c["x_deviation_rms_m"] < 0.01
+def test_lip_reference_is_the_independent_plan_mapped_by_the_config(episode, geometry):
+    """The reference is config/lip_paper.yaml's plan with its own mapping, phase 0 at the commanded lean."""
+    ref, c, cfg = episode.reference, episode.comparison, load_config()
+    tau = cfg.time_scale or math.sqrt(cfg.hip_z * cfg.g / (cfg.z_c * 9.81))  # mapping.time_scale 0: similarity
+    assert ref.time_scale == pytest.approx(tau) and ref.t_sup == pytest.approx(cfg.t_sup * tau)
+    np.testing.assert_allclose(ref.scale, [cfg.x_scale, geometry.l3 / np.mean(np.abs(cfg.step_y))])
+    assert ref.z_c == cfg.hip_z and c["mapping"]["config_file"] == str(cfg.source)
+    # phase 0 = the start of the segment towards the first lean keyframe (after stand_up), not fitted
+    assert episode.names[1] == "lean_right_first" and ref.t_offset == pytest.approx(episode.key_times[0])
+    np.testing.assert_allclose(ref.footsteps(), ref.origin + cfg.plan().modified * ref.scale)
+    assert c["y_period_lip_s"] == pytest.approx(2 * cfg.t_sup * tau)
+    # the y RMS is of the plan as laid out: no lag or offset applied
     lip = ref.at(episode.run.time)
-    inside = np.isfinite(lip[:, 0])
-    assert inside.mean() > 0.8 and np.all(lip[inside, 2] == ref.z_c)
+    assert np.all(lip[np.isfinite(lip[:, 0]), 2] == ref.z_c)
+    assert ref.t_end == pytest.approx(ref.t_offset + cfg.plan().duration * tau)
+    assert ref.window[1] == pytest.approx(ref.t_end - ref.t_sup)  # without the phase that stops the plan
+    inside = (episode.run.time >= ref.window[0]) & (episode.run.time <= ref.window[1])
+    rms = np.sqrt(np.mean((episode.run.gcom[inside, 1] - lip[inside, 1]) ** 2))
+    assert c["y_rms_difference_m"] == pytest.approx(rms)
+    # the twin's sway period is measured from its gCoM (one sway per gait cycle), not taken from the plan
+    assert c["y_period_twin_s"] == pytest.approx(episode.gait.cycle_duration("sim"), rel=0.05)
+    assert abs(c["y_lag_s"]) <= c["y_period_lip_s"] / 2 + 1e-9
+
+
+def test_lip_reference_does_not_depend_on_the_twins_walk(episode):
+    """Another timing profile gives the same plan relative to its lean; another T_sup moves only the LIP's numbers."""
+    other = walk("paper", "real", duration=2.0)
+    a, b = episode.reference, other.reference
+    tau = np.linspace(0.0, a.t_end - a.t_offset, 50)
+    np.testing.assert_allclose(a.at(a.t_offset + tau) - [*a.origin, 0], b.at(b.t_offset + tau) - [*b.origin, 0],
+                               atol=1e-12)
+    before = dict(episode.comparison)
+    try:
+        slower = compare_with_lip(episode, load_config().with_values(t_sup=1.2 * load_config().t_sup))
+        assert slower["y_period_lip_s"] == pytest.approx(1.2 * before["y_period_lip_s"])
+        assert slower["y_period_twin_s"] == before["y_period_twin_s"]
+        assert slower["y_amplitude_twin_m"] != before["y_amplitude_twin_m"]  # a longer window of the same run
+    finally:
+        compare_with_lip(episode)
 
 
 def test_perturbations_change_the_model_and_are_validated():

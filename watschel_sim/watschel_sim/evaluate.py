@@ -1,69 +1,87 @@
 """The paper's evaluation (section III-A): the twin's gCoM against the 3D-LIP walking pattern.
 
-The reference is a real `watschel_lip.lip.plan` (Kajita's modified foot placement, docs/lip.md),
-with its parameters matched to the gait that was played (docs/walk.md):
+The reference is planned independently of the twin (docs/walk.md): the plan of
+config/lip_paper.yaml (`watschel_lip.config.load_config().plan()`, Kajita's modified foot
+placement, docs/lip.md), mapped to Watschel by the file's `mapping` section through
+watschel_lip.mapping (`to_task_keyframes`, the code that turns the plan into keyframes):
 
-- T_sup = half the gait cycle: one support phase per "lean + slide back" pair of the cycle
-  (lean_left + slide_back_left on the left foot, lean_right + slide_back_right on the right one).
-- z_c = the twin's CoM height standing, settled at the end of the first segment (stand_up), before
-  it starts to lean: a model property, not fitted to the walk.
-- s_y = l3 (config/watschel.yaml): Watschel's feet sit at the ends of its hip bar and cannot move
-  sideways, so every step is l3 wide.
-- s_x = the twin's mean gCoM advance per support phase over the full cycles of the episode: the
-  reference walks at the twin's speed, so the comparison is about the sway, not about the speed.
-- a, b = 1, 1 (the paper's weights). Phase 0 is a right-foot support starting T_sup before the
-  first cycle (the gait's start keyframes lean right first), so LIP phase n >= 1 coincides with
-  half cycle n of the twin; the CoM starts midway between the feet on the walk primitive
-  (eq. L4), with the primitive's velocity, at the twin's gCoM x at that time. The whole plan is
-  then delayed by the twin's measured response lag (compare_with_lip), reported as y_lag_s.
+- time: robot t = t_lean + time_scale * plan t, time_scale = mapping.time_scale or the dynamic
+  similarity sqrt(hip_z g / (z_c g_robot)); t_lean = the time the played sequence starts its
+  segment towards the first lean keyframe (the gait's `lean_right_first`, known from the keyframe
+  times, not fitted): the plan's phase 0 is its right-foot support, the gait leans right first;
+- lengths: y by lateral_scale = l3 / mean|s_y| (feet at the hip bar's ends), x by mapping.x_scale
+  (or hip_z / z_c), heights by hip_z / z_c (z_c -> mapping.hip_z);
+- origin: the plan's CoM starts at (0, 0); it is put at the twin's gCoM at t_lean (standing
+  before the lean: an initial condition, not a fit).
 
-`compare_with_lip` fills result.reference and result.comparison with what the paper states in
-words: y amplitude and period of both, the x deviation, the z variation. `result` is a
-walk.WalkResult (this module imports nothing of walk: walk calls it).
+Nothing of the walk (its period, advance or sway) enters the plan. compare_with_lip then measures
+what the paper states in words: y amplitude and period of both, the lag of the twin's sway behind
+the plan's (measured, reported, not used to align), the y RMS difference as laid out, the x
+deviation and the z variation. `result` is a walk.WalkResult (this module imports nothing of walk:
+walk calls it).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from watschel_core.config import load_geometry
 from watschel_lip import lip
+from watschel_lip.config import LipConfig, load_config
 
-A_WEIGHT, B_WEIGHT = 1.0, 1.0  # the paper's a = b = 1 (II-C)
+LEAN_PREFIX = "lean"  # the gait's lean keyframes: lean_right_first, lean_left, lean_right
 
 
 @dataclass
 class LipReference:
+    """The mapped plan: plan units -> metres and robot seconds (see the module doc)."""
+
     plan: lip.LipPlan
-    t_offset: float      # s, run time of the plan's t = 0
-    t_sup: float
-    z_c: float
-    s_x: float
-    s_y: float
-    window: tuple        # (t0, t1) s of run time: the full cycles compared
-    t_end: float = math.inf  # s of run time after which the twin stops walking (its end keyframes)
+    mapping: dict        # what was used and where it came from (summary.json lip_comparison.mapping)
+    t_offset: float      # s, run time of the plan's t = 0 (t_lean)
+    time_scale: float    # robot s per plan s
+    scale: np.ndarray    # (x, y) m per plan unit
+    origin: np.ndarray   # (x, y) m, robot position of the plan's (0, 0)
+    z_c: float           # m, the mapped CoM height (mapping.hip_z)
+
+    @property
+    def t_sup(self) -> float:
+        """Robot seconds of one support phase: T_sup (config) times the mapping's time scale."""
+        return self.plan.t_sup * self.time_scale
+
+    @property
+    def t_end(self) -> float:
+        """Run time at which the plan ends (its last phase brings the CoM to rest)."""
+        return self.t_offset + self.plan.duration * self.time_scale
+
+    @property
+    def window(self) -> tuple:
+        """(t0, t1) s of run time compared: the plan's support phases 0..N-1, without its last phase N,
+        in which the plan stops the walk (stop_at_end; the twin walks on)."""
+        return (self.t_offset, self.t_offset + float(self.plan.switch_times[self.plan.n_steps]) * self.time_scale)
 
     def at(self, t) -> np.ndarray:
-        """(n, 3) LIP CoM (x, y, z_c) at run times t; NaN outside the plan."""
+        """(n, 3) LIP CoM (x, y, z_c) in metres at run times t; NaN outside the plan."""
         t = np.asarray(t, float)
-        tau = t - self.t_offset
-        ok = (tau >= 0) & (tau <= self.plan.duration) & (t <= self.t_end + 1e-9)
+        tau = (t - self.t_offset) / self.time_scale
+        ok = (tau >= 0) & (tau <= self.plan.duration)
         out = np.full(t.shape + (3,), np.nan)
         if ok.any():
             pos, _, _ = self.plan.state(tau[ok])
-            out[ok, 0], out[ok, 1], out[ok, 2] = pos[:, 0], pos[:, 1], self.z_c
+            out[ok, :2] = self.origin + pos * self.scale
+            out[ok, 2] = self.z_c
         return out
 
     def footsteps(self) -> np.ndarray:
-        """Modified placements p*^(n) (N+1, 2) whose support phase overlaps the plotted run."""
-        return self.plan.modified
+        """Modified placements p*^(n) (N+1, 2) in metres."""
+        return self.origin + self.plan.modified * self.scale
 
     def as_dict(self) -> dict:
-        return {"t_sup_s": self.t_sup, "z_c_m": self.z_c, "step_x_m": self.s_x, "step_y_m": self.s_y,
-                "a": A_WEIGHT, "b": B_WEIGHT, "t_offset_s": self.t_offset, "steps": int(self.plan.n_steps),
-                "window_s": list(self.window)}
+        return dict(self.mapping, t_offset_s=self.t_offset, t_sup_s=self.t_sup, window_s=list(self.window),
+                    steps=int(self.plan.n_steps), origin_m=[float(v) for v in self.origin])
 
 
 def gcom_at(run, t: float) -> np.ndarray:
@@ -75,32 +93,34 @@ def gcom_at(run, t: float) -> np.ndarray:
     return np.array([gx, gy])
 
 
-def lip_reference(result, delay: float = 0.0) -> LipReference | None:
-    """The LIP plan matched to `result`'s gait (see the module doc); None without a gait or a full cycle."""
-    run, g = result.run, result.gait
-    cs = result.cycle_starts[result.cycle_starts <= run.duration + 1e-9]
-    if g is None or len(cs) < 2:
+def lean_time(result) -> float | None:
+    """Run time (s) at which the sequence starts its segment towards its first lean keyframe; None without one."""
+    for i, name in enumerate(result.names):
+        if str(name).startswith(LEAN_PREFIX):
+            return float(result.key_times[i - 1]) if i > 0 else 0.0
+    return None
+
+
+def lip_mapping(cfg: LipConfig, geometry=None) -> dict:
+    """The mapping of `cfg`'s plan to Watschel, from watschel_lip.mapping (fixed before any run)."""
+    tk = cfg.task_keyframes(geometry)  # the plan -> keyframes mapping: its scales are the ones used here
+    return {"source": f"{Path(cfg.source).name} 'mapping' via watschel_lip.mapping.to_task_keyframes",
+            "config_file": str(cfg.source), "time_scale": float(tk.time_scale),
+            "x_scale_m_per_unit": float(tk.length_scale), "y_scale_m_per_unit": float(tk.lateral_scale), "z_c_m": float(cfg.hip_z), "z_c_plan": float(cfg.z_c),
+            "t_sup_plan_s": float(cfg.t_sup), "phase_zero": "the first lean keyframe's segment starts (t_lean)"}
+
+
+def lip_reference(result, cfg: LipConfig | None = None) -> LipReference | None:
+    """The independent LIP plan (config/lip_paper.yaml unless `cfg`) laid on `result`'s run; None
+    without a gait or without a lean keyframe in the played sequence."""
+    t0 = lean_time(result) if result.gait is not None else None
+    if t0 is None or not len(result.run.time):
         return None
-    geometry = load_geometry()
-    t_sup = g.cycle_duration(result.profile) / 2.0
-    z_c = result.standing_com_z
-    s_y = geometry.l3
-    t0 = max(0.0, float(cs[0]) - t_sup) + delay  # LIP phase 0: right support ending at the first cycle
-    window = (float(cs[0]) + delay, float(cs[-1]))
-    x_adv = float(gcom_at(run, window[1])[0] - gcom_at(run, window[0])[0])
-    n_phases = 2 * (len(cs) - 1)
-    s_x = x_adv / n_phases
-    t_c = lip.time_constant(z_c)
-    bar, v_bar = lip.walk_primitive((s_x, s_y), 0, t_sup, t_c)  # eq. L4 of phase 0 (support right)
-    foot0 = np.array([float(gcom_at(run, t0)[0]) + bar[0], -s_y / 2.0])
-    com0 = foot0 + np.array([-bar[0], bar[1]])                   # start of the primitive: (-x̄, ȳ)
-    vel0 = np.array([v_bar[0], -v_bar[1]])                       # towards the support (right) foot
-    n_steps = int(math.ceil((run.duration - t0) / t_sup)) + 2    # past the run: no stop inside it
-    p = lip.plan([s_x] * n_steps, [s_y] * n_steps, t_sup, z_c, a=A_WEIGHT, b=B_WEIGHT,
-                 com=com0, com_velocity=vel0, foot=foot0)
-    ends = bool(g.end) and list(result.names[-len(g.end):]) == list(g.end)
-    t_end = float(cs[-1]) + delay if ends else math.inf  # the twin stands down: the reference stops too
-    return LipReference(plan=p, t_offset=t0, t_sup=t_sup, z_c=z_c, s_x=s_x, s_y=s_y, window=window, t_end=t_end)
+    cfg = cfg or load_config()
+    m = lip_mapping(cfg, load_geometry())
+    return LipReference(plan=cfg.plan(), mapping=m, t_offset=t0, time_scale=m["time_scale"],
+                        scale=np.array([m["x_scale_m_per_unit"], m["y_scale_m_per_unit"]]),
+                        origin=gcom_at(result.run, t0), z_c=m["z_c_m"])
 
 
 def amplitude(y: np.ndarray) -> float:
@@ -127,57 +147,70 @@ def _detrend(y):
 
 
 def lag(t, a, b, max_lag: float) -> float:
-    """Delay (s) in [0, max_lag) of a behind b that best matches them: a(t) ~ b(t - lag)."""
+    """Delay (s) in [-max_lag, max_lag] of a behind b that best correlates them: a(t) ~ b(t - lag)."""
     dt = float(np.median(np.diff(t)))
     a, b = _detrend(a), _detrend(b)
+    n = max(1, int(max_lag / dt))
     best, best_s = -np.inf, 0
-    for s in range(0, max(1, int(max_lag / dt))):
-        c = float(np.dot(a[s:], b[:len(b) - s])) / (len(a) - s)
+    for s in range(-n, n + 1):
+        x, y = (a[s:], b[:len(b) - s]) if s >= 0 else (a[:s], b[-s:])
+        if len(x) < len(a) // 2:
+            continue
+        c = float(np.dot(x, y)) / len(x)
         if c > best:
             best, best_s = c, s
     return best_s * dt
 
 
-def _window(result, ref):
-    run = result.run
-    w = (run.time >= ref.window[0]) & (run.time <= ref.window[1])
-    t = run.time[w]
-    lipxyz = ref.at(t)
-    ok = np.all(np.isfinite(lipxyz), axis=1)
-    return w, ok, t[ok], lipxyz[ok]
+def _twin_period(result, ref) -> tuple[float, list]:
+    """The twin's sway period (s), FFT of its gCoM y over its full cycles (the compared window when
+    it played fewer than two), and that window."""
+    run, cs = result.run, result.cycle_starts[result.cycle_starts <= result.run.duration + 1e-9]
+    t0, t1 = (float(cs[0]), float(cs[-1])) if len(cs) >= 2 else (ref.window[0], min(ref.window[1], run.duration))
+    w = (run.time >= t0) & (run.time <= t1)
+    return (period(run.time[w], run.gcom[w, 1]) if w.sum() > 8 else math.nan), [t0, t1]
 
 
-def compare_with_lip(result) -> dict:
-    """Fill result.reference and result.comparison (numbers in SI units).
+def compare_with_lip(result, cfg: LipConfig | None = None) -> dict:
+    """Fill result.reference (the independent plan, lip_reference) and result.comparison (SI units).
 
-    The twin's sway lags its servo targets (the servos are rate-limited and the body is a pendulum),
-    so the plan is first laid out on the keyframe times, then delayed by the twin's measured response
-    lag (the delay in [0, one cycle) that best correlates the two y(t)); the lag is reported.
+    Amplitudes, RMS, x deviation and z variation are taken over the compared window (LipReference.window:
+    the plan's walking phases from t_lean on, without the phase that stops it). The twin's period is measured over its own full cycles; the
+    LIP's is two support phases, 2 T_sup x time_scale. The lag is the delay in +-half a LIP period
+    that best correlates the twin's y with the plan's: measured and reported, never applied.
     """
-    ref = lip_reference(result)
+    ref = lip_reference(result, cfg)
     result.reference = ref
     if ref is None:
         result.comparison = {}
         return {}
     run = result.run
-    w, ok, t, lipxyz = _window(result, ref)
-    delay = lag(t, run.gcom[w][ok, 1], lipxyz[:, 1], 2 * ref.t_sup)
-    ref = lip_reference(result, delay=delay)
-    result.reference = ref
-    w, ok, t, lipxyz = _window(result, ref)
-    gx, gy, z = run.gcom[w][ok, 0], run.gcom[w][ok, 1], run.com_z[w][ok]
-    dx = gx - lipxyz[:, 0]
+    t_all = run.time
+    lipxyz = ref.at(t_all)
+    ok = np.all(np.isfinite(lipxyz), axis=1) & (t_all >= ref.window[0]) & (t_all <= ref.window[1])
+    if ok.sum() < 8:
+        result.comparison = {}
+        return {}
+    t, lipxyz = t_all[ok], lipxyz[ok]
+    gx, gy, z = run.gcom[ok, 0], run.gcom[ok, 1], run.com_z[ok]
+    dx, dy = gx - lipxyz[:, 0], gy - lipxyz[:, 1]
+    p_lip = 2.0 * ref.t_sup
+    p_twin, p_window = _twin_period(result, ref)
     c = {
-        "reference": ref.as_dict(),
+        "method": "independent plan (config/lip_paper.yaml + its mapping), phase 0 at the commanded first lean",
+        "mapping": ref.as_dict(), "window_s": [float(t[0]), float(t[-1])],
         "y_amplitude_twin_m": amplitude(gy), "y_amplitude_lip_m": amplitude(lipxyz[:, 1]),
-        "y_period_twin_s": period(t, gy), "y_period_lip_s": period(t, lipxyz[:, 1]),
-        "y_lag_s": delay,
-        "y_rms_difference_m": float(np.sqrt(np.mean((gy - lipxyz[:, 1]) ** 2))),
+        "y_period_twin_s": p_twin, "y_period_twin_window_s": p_window, "y_period_lip_s": p_lip,
+        "y_lag_s": lag(t, gy, lipxyz[:, 1], p_lip / 2.0),
+        "y_rms_difference_m": float(np.sqrt(np.mean(dy ** 2))),
         "x_deviation_rms_m": float(np.sqrt(np.mean(dx ** 2))), "x_deviation_max_m": float(np.max(np.abs(dx))),
+        "x_advance_twin_m": float(gx[-1] - gx[0]), "x_advance_lip_m": float(lipxyz[-1, 0] - lipxyz[0, 0]),
         "z_variation_twin_m": float(np.ptp(z)), "z_std_twin_m": float(np.std(z)),
         "z_mean_twin_m": float(np.mean(z)), "z_lip_m": ref.z_c,
     }
+    c["y_lag_fraction_of_lip_period"] = c["y_lag_s"] / p_lip
+    c["y_lag_at_search_bound"] = abs(c["y_lag_s"]) >= p_lip / 2.0 - 2 * float(np.median(np.diff(t)))
     c["y_amplitude_ratio"] = c["y_amplitude_twin_m"] / c["y_amplitude_lip_m"] if c["y_amplitude_lip_m"] > 0 else None
-    c["y_period_ratio"] = c["y_period_twin_s"] / c["y_period_lip_s"] if c["y_period_lip_s"] > 0 else None
+    c["y_period_ratio"] = p_twin / p_lip if p_lip > 0 and math.isfinite(p_twin) else None
     result.comparison = c
     return c

@@ -1,7 +1,7 @@
 """The paper's evaluation figures from a WalkResult (matplotlib, headless Agg backend).
 
-Fig. 14: the twin's gCoM in the x-y plane (blue) over the LIP's gCoM (red) and its modified
-footsteps p*; Fig. 15: y(t) of both; Fig. 16: the CoM height z(t) of the twin and the LIP's z_c. Beyond the paper,
+Fig. 14: the twin's gCoM in the x-y plane (blue) over the LIP's gCoM (red: config/lip_paper.yaml
+mapped to Watschel, evaluate.lip_reference) and its modified footsteps p*; Fig. 15: y(t) of both; Fig. 16: the CoM height z(t) of the twin and the LIP's z_c. Beyond the paper,
 fig_reach_clearance: the keyframe reach per commanded segment and each sole's clearance over time.
 """
 from __future__ import annotations
@@ -49,7 +49,7 @@ def fig14(result, path):
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
     if ref is not None:
         lipxyz = ref.at(run.time)
-        ax.plot(lipxyz[:, 0] * 100, lipxyz[:, 1] * 100, color=LIP_COLOR, lw=1.6, label="3D-LIP gCoM (reference)")
+        ax.plot(lipxyz[:, 0] * 100, lipxyz[:, 1] * 100, color=LIP_COLOR, lw=1.6, label="3D-LIP gCoM (lip_paper.yaml, mapped)")
         fs = ref.footsteps()
         t_ph = ref.t_offset + np.arange(len(fs)) * ref.t_sup
         keep = t_ph <= min(run.duration, ref.t_end)
@@ -67,13 +67,14 @@ def fig15(result, path):
     run, ref = result.run, result.reference
     fig, ax = plt.subplots(figsize=(8, 3.5), dpi=110)
     if ref is not None:
-        ax.plot(run.time, ref.at(run.time)[:, 1] * 100, color=LIP_COLOR, lw=1.4, label="3D-LIP")
+        ax.plot(run.time, ref.at(run.time)[:, 1] * 100, color=LIP_COLOR, lw=1.4, label="3D-LIP (independent plan)")
         ax.axvspan(*ref.window, color="0.9", zorder=0, label="compared window")
+        ax.axvline(ref.t_offset, color="0.4", ls=":", lw=0.9, label="first lean commanded")
     ax.plot(run.time, run.gcom[:, 1] * 100, color=TWIN_COLOR, lw=0.9, label="twin")
     c = result.comparison
     extra = (f"; amplitude {c['y_amplitude_twin_m'] * 1000:.1f} vs {c['y_amplitude_lip_m'] * 1000:.1f} mm, "
-             f"period {c['y_period_twin_s']:.3f} vs {c['y_period_lip_s']:.3f} s") if c else ""
-    return _finish(fig, ax, result, "Fig. 15: gCoM along y" + extra, path, "t (s)", "gCoM y (cm, left)", -0.2, 3)
+             f"period {c['y_period_twin_s']:.3f} vs {c['y_period_lip_s']:.3f} s, lag {c['y_lag_s'] * 1000:.0f} ms") if c else ""
+    return _finish(fig, ax, result, "Fig. 15: gCoM along y" + extra, path, "t (s)", "gCoM y (cm, left)", -0.2, 4)
 
 
 def fig16(result, path):
