@@ -106,7 +106,8 @@ def lip_mapping(cfg: LipConfig, geometry=None) -> dict:
     tk = cfg.task_keyframes(geometry)  # the plan -> keyframes mapping: its scales are the ones used here
     return {"source": f"{Path(cfg.source).name} 'mapping' via watschel_lip.mapping.to_task_keyframes",
             "config_file": str(cfg.source), "time_scale": float(tk.time_scale),
-            "x_scale_m_per_unit": float(tk.length_scale), "y_scale_m_per_unit": float(tk.lateral_scale), "z_c_m": float(cfg.hip_z), "z_c_plan": float(cfg.z_c),
+            "x_scale_m_per_unit": float(tk.length_scale), "y_scale_m_per_unit": float(tk.lateral_scale),
+            "z_c_m": float(cfg.hip_z), "z_c_plan": float(cfg.z_c),
             "t_sup_plan_s": float(cfg.t_sup), "phase_zero": "the first lean keyframe's segment starts (t_lean)"}
 
 

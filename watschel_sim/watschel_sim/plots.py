@@ -1,7 +1,8 @@
 """The paper's evaluation figures from a WalkResult (matplotlib, headless Agg backend).
 
 Fig. 14: the twin's gCoM in the x-y plane (blue) over the LIP's gCoM (red: config/lip_paper.yaml
-mapped to Watschel, evaluate.lip_reference) and its modified footsteps p*; Fig. 15: y(t) of both; Fig. 16: the CoM height z(t) of the twin and the LIP's z_c. Beyond the paper,
+mapped to Watschel, evaluate.lip_reference) and its modified footsteps p*; Fig. 15: y(t) of both;
+Fig. 16: the CoM height z(t) of the twin and the LIP's z_c. Beyond the paper,
 fig_reach_clearance: the keyframe reach per commanded segment and each sole's clearance over time.
 """
 from __future__ import annotations
