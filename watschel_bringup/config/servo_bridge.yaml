@@ -12,3 +12,4 @@
     reconnect_min: 0.2       # s, first reconnect delay; doubles up to reconnect_max
     reconnect_max: 5.0       # s, longest reconnect delay
     on_reset: report         # after a chip reset: report | upload (the last sequence again) | resume (and play it)
+    record: ""               # folder for a rosbag2 MCAP bag of each run (keyframe_sequence, /diagnostics with the firmware STATUS); "" = off

@@ -13,3 +13,5 @@
     settle: 0.5            # s recorded after a sequence ends before its report is written, [0, 60]
     report_max_s: 120.0    # s recorded at most per sequence (the memory bound, about 0.4 MB a second), (0, 600]
     video: true            # also write walk.mp4 (needs an offscreen MUJOCO_GL: egl or osmesa)
+    record: ""             # folder for a rosbag2 MCAP bag per run (twin_node_<UTC time>/): keyframe_sequence,
+                           # task_keyframe_sequence, joint_states, gcom, base_pose, /diagnostics; "" = off; start only

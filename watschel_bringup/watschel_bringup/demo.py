@@ -102,7 +102,7 @@ def start_nodes(a: argparse.Namespace, gait: Gait, cycles: int, out: str, video:
     """twin_node and keyframe_publisher, each its own process: (twin, publisher)."""
     twin = subprocess.Popen([sys.executable, "-m", "watschel_sim.twin_node", "--ros-args",
                              "-p", f"rate:={float(a.rate)}", *(["-p", f"foot:={a.foot}"] if a.foot else []),
-                             "-p", f"report_dir:={out}",
+                             "-p", f"report_dir:={out}", "-p", f"record:={os.path.join(out, 'bag')}",
                              "-p", f"report_gait:={gait.source}", "-p", f"report_profile:={a.profile}",
                              "-p", f"video:={'true' if video else 'false'}"], env=env)
     pub = subprocess.Popen([sys.executable, "-m", "watschel_keyframes.publisher_node", "--ros-args",

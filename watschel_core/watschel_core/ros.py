@@ -125,3 +125,27 @@ def guard_parameters(node, names, check, apply) -> None:
 
     node.add_on_set_parameters_callback(on_set)
     node.add_post_set_parameters_callback(after_set)
+
+
+def record_topics(node, recorder, topics: dict, qos: dict | None = None) -> list:
+    """Raw subscriptions that feed a watschel_core.bag.BagRecorder: the bytes as they came over the wire.
+
+    topics: {topic: message class}; a topic whose name is relative resolves in the node's namespace
+    and is recorded under its full name. qos: {topic: QoSProfile} where the default (depth 10,
+    volatile) does not match the publisher, e.g. sequence_qos() for latched topics. Messages are
+    stamped with the node clock's time in nanoseconds; the recorder reaching its bound is logged once.
+    Returns the subscriptions (keep them).
+    """
+    subs, told = [], []
+    for topic, msg_type in topics.items():
+        full = node.resolve_topic_name(topic)
+        module, name = msg_type.__module__.split(".")[0], msg_type.__name__
+        recorder.add(full, f"{module}/msg/{name}")
+
+        def on_raw(data, full=full):
+            if not recorder.write(full, data, node.get_clock().now().nanoseconds) and not told:
+                told.append(True)
+                node.get_logger().warning(f"recording stopped, {recorder.stopped or 'bag closed'}: {recorder.summary()}")
+
+        subs.append(node.create_subscription(msg_type, topic, on_raw, (qos or {}).get(topic, 10), raw=True))
+    return subs

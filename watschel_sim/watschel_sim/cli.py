@@ -6,6 +6,7 @@
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
     watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
     watschel-sim identify STEP.csv [--dry-run] [--json]   (watschel_sim.identify.main)
+    watschel-sim replay BAG [--feet DESIGN] [--settle 0.5]   (a bag twin_node recorded, parameter `record`)
 
 To add a subcommand (`walk`, `tune`, ...): write `def add_<name>(sub)` that creates its parser with
 `sub.add_parser(...)` and sets `func=` to a function(args) -> int, and append it to SUBCOMMANDS.
@@ -23,8 +24,13 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
+from watschel_core.bag import read_messages
 from watschel_core.cli import Parser, option
+from watschel_core.names import TOPIC
 from watschel_core.numbers import number
+from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
 from watschel_keyframes.gaitfile import block, dump
 
@@ -459,7 +465,64 @@ def add_identify(sub) -> None:
     p.set_defaults(func=cmd_identify)
 
 
-SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_identify]
+# ---------------------------------------------------------------------- replay
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def recorded_walk(path: str):
+    """(sequence, t0, gcom times (n,), gcom xy (n, 2)) of the last keyframe_sequence in a twin_node bag;
+    t0 is the twin's sim time when it arrived (the gcom stamp published last before it). BagError/ValueError."""
+    msgs = read_messages(path)
+    seqs = [(t, m) for topic, _, t, m in msgs if topic.rsplit("/", 1)[-1] == TOPIC]
+    gcom = [(t, m) for topic, _, t, m in msgs if topic.rsplit("/", 1)[-1] == "gcom"]
+    if not seqs or not gcom:
+        raise ValueError(f"{path}: the bag needs {TOPIC} and gcom messages (a twin_node recording); it has "
+                         f"{len(seqs)} and {len(gcom)}")
+    t_seq, msg = seqs[-1]
+    seq = KeyframeSequence.from_msg(msg)   # SequenceError (a ValueError) if malformed
+    before = [m for t, m in gcom if t <= t_seq]
+    t0 = _stamp(before[-1]) if before else _stamp(gcom[0][1])
+    times = np.array([_stamp(m) for _, m in gcom])
+    xy = np.array([[m.point.x, m.point.y] for _, m in gcom])
+    return seq, t0, times, xy
+
+
+def cmd_replay(args) -> int:
+    seq, t0, times, xy = recorded_walk(args.bag)
+    from .twin import Twin
+
+    twin = Twin(args.foot)
+    twin.advance(t0)             # stand as long as the recorded twin stood
+    twin.start(seq)
+    run = twin.advance(seq.duration + args.settle)
+    t = twin.time - run.duration + run.time   # absolute sim times of the replay's steps
+    keep = (t >= times[0]) & (t <= times[-1])
+    if not keep.any():
+        raise ValueError(f"{args.bag}: no recorded gcom after the sequence started (sim time {t0:.3f} s)")
+    rec = np.column_stack([np.interp(t[keep], times, xy[:, k]) for k in (0, 1)])
+    diff = np.linalg.norm(run.gcom[keep] - rec, axis=1)
+    d_new = float(run.gcom[keep][-1, 0] - run.gcom[keep][0, 0])
+    d_rec = float(rec[-1, 0] - rec[0, 0])
+    print(f"replayed {len(seq)} keyframes ({seq.duration:.3f} s) from {args.bag} at sim time t0 = {t0:.3f} s over "
+          f"{t[keep][-1] - t[keep][0]:.2f} s: distance {d_new * 100:.2f} cm (recorded {d_rec * 100:.2f} cm, "
+          f"difference {(d_new - d_rec) * 1000:+.2f} mm); gCoM difference max {diff.max() * 1000:.2f} mm, "
+          f"RMS {np.sqrt(np.mean(diff ** 2)) * 1000:.2f} mm; fell: {run.fell}")
+    return 0
+
+
+def add_replay(sub) -> None:
+    p = sub.add_parser("replay", help="play a recorded bag's keyframe_sequence in the twin and compare the gCoM "
+                                      "with the recorded one")
+    p.add_argument("bag", help="a rosbag2 folder twin_node recorded (parameter `record`)")
+    p.add_argument("--feet", "--foot", dest="foot", default=None,
+                   help="foot design the recording ran with (default: config/feet.yaml's `default`)")
+    p.add_argument("--settle", type=option(low=0, high=60, unit="s"), default=0.5,
+                   help="s compared after the sequence ends (twin_node's `settle`, default 0.5)")
+    p.set_defaults(func=cmd_replay)
+
+
+SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_identify, add_replay]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -23,6 +23,9 @@ Parameters  (PARAMETERS below, watschel_core.ros.declare_checked/guard_parameter
             report_gait and report_profile name the gait and timing profile the sequence was made from, so
             the report knows its cycles and can lay out the matched LIP reference ('' = metrics only).
             A fall is logged once; one after the recorded window is added to that run's report.
+            record ('' = off; start only): a folder; the node writes a rosbag2 MCAP bag
+            record/twin_node_<UTC time> of keyframe_sequence, task_keyframe_sequence, joint_states, gcom,
+            base_pose and /diagnostics (watschel_core.bag, bounded; closed when the node stops).
 """
 from __future__ import annotations
 
@@ -34,6 +37,7 @@ import tempfile
 import time
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -41,10 +45,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
+from watschel_core.bag import BagRecorder, new_bag_path
 from watschel_core.messages import split_seconds
-from watschel_core.names import TOPIC
+from watschel_core.names import TASK_TOPIC, TOPIC
 from watschel_core.numbers import number
-from watschel_core.ros import declare_checked, guard_parameters, parameter_values, run_node, sequence_qos
+from watschel_core.ros import declare_checked, guard_parameters, parameter_values, record_topics, run_node, sequence_qos
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
 
@@ -98,7 +103,10 @@ PARAMETERS = {
     "settle": (0.5, _num(low=0, high=60), True),
     "report_max_s": (120.0, _num(low=0, low_open=True, high=600), True),
     "video": (True, _flag, True),
+    "record": ("", _folder, False),
 }
+RECORDED = {TOPIC: JointTrajectory, TASK_TOPIC: JointTrajectory, "joint_states": JointState, "gcom": PointStamped,
+            "base_pose": PoseStamped, "/diagnostics": DiagnosticArray}
 
 
 def stamp(t: float) -> Time:
@@ -157,11 +165,19 @@ class TwinNode(Node):
         queue = sequence_qos()
         queue.depth = QUEUE  # every publisher's latched sequence arrives and is logged: none is dropped unseen
         self.sub = self.create_subscription(JointTrajectory, TOPIC, self.on_sequence, queue)
+        self.bag = self._recorder(queue) if self.p["record"] else None
         guard_parameters(self, PARAMETERS, self._check_change, self._apply_change)
         self._last_wall = time.monotonic()
         self.timer = self.create_timer(1.0 / self.p["publish_rate"], self.tick)
         self.get_logger().info(f"twin_node ready: foot '{self.twin.foot}', "
                                f"rate {self.p['rate']}x, timestep {self.twin.model.opt.timestep} s")
+
+    def _recorder(self, latched) -> BagRecorder:
+        """The bag of this run (parameter `record`), fed by raw subscriptions on RECORDED."""
+        bag = BagRecorder(new_bag_path(self.p["record"], self.get_name()))  # BagError (a ValueError): exit 2
+        self._bag_subs = record_topics(self, bag, RECORDED, {TOPIC: latched, TASK_TOPIC: latched})
+        self.get_logger().info(f"recording {', '.join(RECORDED)} to the bag {bag.path}")
+        return bag
 
     def _viewer(self):
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -326,6 +342,9 @@ class TwinNode(Node):
     def destroy_node(self):
         if self.viewer is not None:
             self.viewer.close()
+        if self.bag is not None:
+            self.bag.close()
+            self.get_logger().info(f"bag closed: {self.bag.summary()}")
         return super().destroy_node()
 
 
