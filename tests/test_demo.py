@@ -9,6 +9,7 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 from std_msgs.msg import String
+from test_record import TYPES, read_both
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import ROOT, spin_for
@@ -44,6 +45,12 @@ def test_demo_runs_the_main_job_end_to_end(tmp_path):
     assert (out / "walk.mp4").stat().st_size > 10_000
     rows = (out / "gcom.csv").read_text().splitlines()
     assert len(rows) == round(s["duration_s"] * 1000) + 1  # every 1 ms step of the twin, recorded in the node
+    # the run's rosbag2 MCAP bag (twin_node's `record`), closed when the demo stopped the twin: both readers
+    bags = list((out / "bag").iterdir())
+    assert len(bags) == 1, bags
+    a, b = read_both(bags[0])
+    assert {t: v[0] for t, v in a.items()} == {t: v[0] for t, v in b.items()} == TYPES
+    assert len(a["/keyframe_sequence"][1]) == 1 and len(a["/gcom"][1]) > 10 * s["duration_s"]  # 100 Hz wall, rate 5
 
 
 def test_demo_rejects_bad_arguments(tmp_path):
