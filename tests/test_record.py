@@ -13,7 +13,7 @@ from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import spin_for
+from conftest import set_parameters, spin_for
 from watschel_core.bag import BagError, BagRecorder, read_messages
 from watschel_core.config import load_geometry
 from watschel_core.names import TASK_TOPIC, TOPIC
@@ -124,3 +124,41 @@ def test_recorder_is_bounded_and_refuses_an_existing_bag(tmp_path):
     with pytest.raises(BagError, match="not in the ROS 2 Jazzy typestore"):
         other.add("/y", "no_msgs/msg/Nothing")
     other.close()
+
+
+def test_servo_bridge_node_records_its_diagnostics_and_record_is_start_only(start_node, ros_node, tmp_path, gait_seq):
+    """No chip on the port: the bridge's /diagnostics say so, and they and the sequence it got are in its bag."""
+    node, _, ex = ros_node
+    pub = node.create_publisher(JointTrajectory, TOPIC, sequence_qos())
+    bridge = start_node("watschel_servo_bridge.servo_bridge_node",
+                        {"port": str(tmp_path / "no-tty"), "diagnostics_period": 0.2, "record": str(tmp_path / "bags")})
+    assert bridge.wait_for_output("recording", 30), bridge.output()
+    assert spin_for(ex, lambda: pub.get_subscription_count() >= 2, 20), bridge.output()
+    pub.publish(gait_seq.to_msg())
+    r = set_parameters(node, ex, "/servo_bridge_node/set_parameters", {"record": str(tmp_path / "other")})
+    assert not r[0].successful and "start only" in r[0].reason
+    spin_for(ex, lambda: False, 1.5)
+    assert bridge.stop() == 0, bridge.log.read_text()
+    (bag,) = (tmp_path / "bags").iterdir()
+    assert bag.name.startswith("servo_bridge_node_")
+    a, b = read_both(bag)
+    assert {t: v[0] for t, v in a.items()} == {t: v[0] for t, v in b.items()} == {
+        t: TYPES[t] for t in ("/keyframe_sequence", "/diagnostics")}
+    assert len(a["/keyframe_sequence"][1]) == 1 and len(a["/diagnostics"][1]) >= 3
+    diags = [m for *_, m in read_messages(str(bag), {"/diagnostics"})]
+    assert any("servo_bridge" in st.name for m in diags for st in m.status)
+
+
+def test_twin_node_refuses_a_record_folder_it_cannot_write_and_a_runtime_change(start_node, ros_node, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    n = start_node("watschel_sim.twin_node", {"record": str(blocker / "bags")})
+    assert n.proc.wait(60) == 2
+    out = n.output()
+    assert "parameter 'record'" in out and "Traceback" not in out, out
+    node, _, ex = ros_node
+    twin = start_node("watschel_sim.twin_node", {"record": str(tmp_path / "bags")})
+    assert twin.wait_for_output("twin_node ready", 30), twin.output()
+    r = set_parameters(node, ex, "/twin_node/set_parameters", {"record": ""})
+    assert not r[0].successful and "start only" in r[0].reason
+    assert twin.stop() == 0
