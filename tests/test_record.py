@@ -104,7 +104,13 @@ def test_replay_refuses_a_missing_or_corrupt_bag(tmp_path):
     corrupt = tmp_path / "corrupt"
     corrupt.mkdir()
     (corrupt / "metadata.yaml").write_text("rosbag2_bagfile_information: [not a bag\n")
-    for path in (tmp_path / "missing", corrupt):
+    rec = BagRecorder(str(tmp_path / "truncated"))        # a real bag whose .mcap lost its end
+    rec.add("/x", "std_msgs/msg/String")
+    rec.write("/x", bytes([0, 1, 0, 0, 4, 0, 0, 0]) + b"abc\0")
+    rec.close()
+    (mcap_file,) = (tmp_path / "truncated").glob("*.mcap")
+    mcap_file.write_bytes(mcap_file.read_bytes()[:100])
+    for path in (tmp_path / "missing", corrupt, tmp_path / "truncated"):
         out = subprocess.run([sys.executable, "-m", "watschel_sim.cli", "replay", str(path)],
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
