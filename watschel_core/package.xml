@@ -14,6 +14,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
 
+  <!-- PyPI: rosbags (watschel_core.bag, rosbag2 MCAP recording; requirements.txt) -->
+
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 

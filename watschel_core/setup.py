@@ -15,7 +15,7 @@ setup(
         ("share/" + package_name + "/config", sorted(glob("../config/*.yaml"))),
         ("share/" + package_name + "/config/gaits", sorted(glob("../config/gaits/*.yaml"))),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml"],
+    install_requires=["setuptools", "numpy", "pyyaml", "rosbags"],  # rosbags: watschel_core.bag (recording)
     zip_safe=True,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",
