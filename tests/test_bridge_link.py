@@ -122,8 +122,12 @@ def test_reset_during_playback_reuploads(tmp_path, servos, geometry, on_reset):
 
 
 def test_parameter_file_matches_the_node():
-    """watschel_bringup/config/servo_bridge.yaml sets every parameter, and only those, to the defaults."""
+    """watschel_bringup/config/servo_bridge.yaml sets every parameter, and only those, to the defaults:
+    the link's (link.PARAMETERS) and the node's own `record`."""
+    from watschel_servo_bridge.servo_bridge_node import RECORD
     data = yaml.safe_load((ROOT / "watschel_bringup" / "config" / "servo_bridge.yaml").read_text())
     values = data["/**"]["ros__parameters"]
-    assert set(values) == set(PARAMETERS)
-    assert settings(values) == Settings() == settings({n: d for n, (d, _) in PARAMETERS.items()})
+    assert set(values) == set(PARAMETERS) | set(RECORD)
+    assert values["record"] == RECORD["record"][0]
+    link_values = {n: v for n, v in values.items() if n in PARAMETERS}
+    assert settings(link_values) == Settings() == settings({n: d for n, (d, _) in PARAMETERS.items()})
