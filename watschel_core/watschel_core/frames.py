@@ -36,8 +36,12 @@ def wire_keyframes(seq, calibration: ServoCalibration) -> tuple[np.ndarray, np.n
     The same rounding as the bridge's upload: times to the nearest ms, angles to the nearest µs by
     calibration.to_pulse (ValueError past a hard limit).
     """
-    times_ms = np.rint(np.asarray(seq.times, dtype=float) * 1000.0).astype(np.int64)   # (F1)
-    return times_ms, calibration.to_pulse(np.asarray(seq.positions, dtype=float))      # (F1)
+    return wire_times(seq.times), calibration.to_pulse(np.asarray(seq.positions, dtype=float))   # (F1)
+
+
+def wire_times(times) -> np.ndarray:
+    """Keyframe times (s) as the whole ms the firmware stores, int64 (F1)."""
+    return np.rint(np.asarray(times, dtype=float) * 1000.0).astype(np.int64)   # (F1)
 
 
 def hold_pulses(angles, calibration: ServoCalibration) -> np.ndarray:

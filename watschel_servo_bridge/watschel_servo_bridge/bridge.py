@@ -20,6 +20,7 @@ import numpy as np
 import serial
 
 from watschel_core.config import load_servos
+from watschel_core.frames import wire_times
 from watschel_core.numbers import number
 
 from . import protocol as P
@@ -93,7 +94,7 @@ def to_wire(seq, calibration=None, info: P.Info | None = None) -> WireSequence:
         raise CapacityError(f"sequence has {n} keyframes; the firmware stores at most {info.capacity}")
     if not np.all(np.isfinite(times)) or times[0] < 0:
         raise SequenceRejected("keyframe times must be finite and >= 0")
-    t_ms = np.rint(times * 1000.0).astype(np.int64)
+    t_ms = wire_times(times)
     steps = np.diff(np.concatenate([[0], t_ms]))
     bad = np.flatnonzero((steps <= 0)[1:]) + 1 if n > 1 else []
     if len(bad):
