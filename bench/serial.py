@@ -72,15 +72,12 @@ def bench_playback(tmp, g, sv):
             starts, widths = chip.frames()
     f0, d_ms = ack.start_frame, ack.duration_ms
     frames = np.arange(f0 - 1, f0 + d_ms // 20 + 5)
-    want = reference_pulses(seq, sv, f0, frames, held)
+    want = reference_pulses(seq, sv, f0, frames, held)   # watschel_core.frames: the firmware's arithmetic
     err = np.abs(widths[frames] - want)
-    # the firmware's own arithmetic: linear between the integer keyframe pulses, rounded half away from 0
-    kp = np.vstack([held, sv.to_pulse(seq.positions)]).astype(float)
-    kt = np.concatenate([[0.0], np.rint(seq.times * 1000)])
-    t_ms = (frames - f0) * 20.0
-    exact = np.stack([np.interp(t_ms, kt, kp[:, j]) for j in range(4)], axis=1)
-    exact[t_ms < 0] = held
-    own = np.abs(widths[frames] - np.sign(exact) * np.floor(np.abs(exact) + 0.5))
+    # what a continuous model assumes instead: sample(t) at each frame start, no integer keyframe pulses
+    t_s = np.clip((frames - f0) * sv.frame_period, 0.0, None)
+    cont = sv.to_pulse_float(seq.sample(t_s, start=sv.to_angle(held)))
+    own = np.abs(widths[frames] - cont)
     periods = np.diff(starts[frames]) / F_CPU
     kf_err = [abs((starts[f0 + round(t * 1000) // 20] - starts[f0]) / F_CPU - t)
               for t in seq.times if round(t * 1000) % 20 == 0]
@@ -105,9 +102,10 @@ def main(argv=None) -> int:
                       + (f"  ({resends} resends)" if resends else ""))
         seq, err, own, periods, kf_err, d_ms = bench_playback(tmp, g, sv)
     print(f"playback of {len(seq)} keyframes, {d_ms / 1000:.2f} s, {err.shape[0]} frames x 4 servos:")
-    print(f"  pulse error vs sample(t) -> to_pulse: max {err.max():.4f} us, mean {err.mean():.4f} us, "
-          f"{int((err > 0).sum())} of {err.size} pulses off by 1 us (rounding)")
-    print(f"  pulse error vs linear interpolation of the integer keyframe pulses: max {own.max():.4f} us")
+    print(f"  pulse error vs watschel_core.frames (the firmware's arithmetic): max {err.max():.4f} us, "
+          f"{int((err > 0).sum())} of {err.size} pulses differ")
+    print(f"  pulse difference vs continuous sample(t) at frame starts (µs, unrounded): max {own.max():.4f}, "
+          f"mean {own.mean():.4f}")
     print(f"  frame period: {periods.min() * 1e3:.6f} .. {periods.max() * 1e3:.6f} ms")
     print(f"  keyframe time error ({len(kf_err)} keyframes on the 20 ms grid): max {max(kf_err) * 1e6:.3f} us")
     return 0
