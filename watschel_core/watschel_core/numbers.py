@@ -70,3 +70,10 @@ def one_of(value, name: str, choices, error=ValueError) -> str:
     if not isinstance(value, str) or value not in choices:
         raise error(f"{name} must be one of {', '.join(map(repr, choices))}, got {_short(value)}")
     return value
+
+
+def flag(value, name: str, error=ValueError) -> bool:
+    """A true/false value (YAML/ROS booleans only: not 0, 1 or "no"); "<name> must be true or false, got ..."."""
+    if not isinstance(value, bool):
+        raise error(f"{name} must be true or false, got {value!r}")
+    return value

@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 from watschel_core.config import ConfigError, config_dir, read_yaml
-from watschel_core.numbers import number
+from watschel_core.numbers import flag, number
 
 from . import lip
 
@@ -110,9 +110,7 @@ def _convert(path, name, kind, value):
     if kind in ("float", "int"):
         return number(value, where, integer=kind == "int", error=LipConfigError)
     if kind == "bool":
-        if not isinstance(value, bool):  # YAML/ROS true, false; not 0, 1 or "no"
-            raise LipConfigError(f"{where} must be true or false, got {value!r}")
-        return value
+        return flag(value, where, error=LipConfigError)
     if kind == "str":
         if not isinstance(value, str) or not value:
             raise LipConfigError(f"{where} must be a non-empty string, got {value!r}")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, fields
 
-from watschel_core.numbers import number, one_of
+from watschel_core.numbers import flag, number, one_of
 
 from . import protocol as P
 from .bridge import (
@@ -80,10 +80,8 @@ def settings(values: dict) -> Settings:
 
     if not isinstance(v["port"], str) or not v["port"]:
         raise err(f"parameter 'port' must be a non-empty string, got {v['port']!r}")
-    if not isinstance(v["autoplay"], bool):
-        raise err(f"parameter 'autoplay' must be true or false, got {v['autoplay']!r}")
-    out = dict(port=v["port"], autoplay=v["autoplay"], on_reset=one_of(v["on_reset"], "parameter 'on_reset'",
-                                                                       ON_RESET, error=err),
+    out = dict(port=v["port"], autoplay=flag(v["autoplay"], "parameter 'autoplay'", error=err),
+               on_reset=one_of(v["on_reset"], "parameter 'on_reset'", ON_RESET, error=err),
                baud=num("baud", integer=True, **BAUD), timeout=num("timeout", **TIMEOUT),
                retries=num("retries", integer=True, **RETRIES),
                repeat=num("repeat", integer=True, low=0, high=0xFFFF),

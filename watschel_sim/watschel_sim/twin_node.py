@@ -48,7 +48,7 @@ from trajectory_msgs.msg import JointTrajectory
 from watschel_core.bag import BagRecorder, new_bag_path
 from watschel_core.messages import split_seconds
 from watschel_core.names import TASK_TOPIC, TOPIC
-from watschel_core.numbers import number
+from watschel_core.numbers import flag, number
 from watschel_core.ros import declare_checked, guard_parameters, parameter_values, record_topics, run_node, sequence_qos
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
@@ -64,12 +64,6 @@ QUEUE = 10          # sequences the subscription keeps until they are taken (seq
 def _text(value, name):
     if not isinstance(value, str):
         raise ValueError(f"{name} must be a string, got {value!r}")
-    return value
-
-
-def _flag(value, name):
-    if not isinstance(value, bool):
-        raise ValueError(f"{name} must be true or false, got {value!r}")
     return value
 
 
@@ -96,13 +90,13 @@ PARAMETERS = {
     "rate": (1.0, _num(low=0, low_open=True, high=MAX_RATE), True),
     "publish_rate": (100.0, _num(low=0, low_open=True, high=1000), True),
     "frame_id": ("world", _text, True),
-    "viewer": (False, _flag, False),
+    "viewer": (False, flag, False),
     "report_dir": ("", _folder, True),
     "report_gait": ("", _text, True),
     "report_profile": ("sim", _text, True),
     "settle": (0.5, _num(low=0, high=60), True),
     "report_max_s": (120.0, _num(low=0, low_open=True, high=600), True),
-    "video": (True, _flag, True),
+    "video": (True, flag, True),
     "record": ("", _folder, False),
 }
 RECORDED = {TOPIC: JointTrajectory, TASK_TOPIC: JointTrajectory, "joint_states": JointState, "gcom": PointStamped,
