@@ -544,3 +544,20 @@ def test_node_takes_an_integer_literal_for_a_float(key, tmp_path, ros_node):
         assert proc.proc.poll() is None and "Traceback" not in proc.output(), proc.output()[-3000:]
     finally:
         proc.stop()
+
+
+@pytest.mark.parametrize("name,args", [
+    ("watschel-lip", ["config/lip_paper.yaml", "--keyframes"]),
+    ("watschel-ik", ["--hip-z", "0.083", "--alpha", "0", "--stepp-diff", "0", "0"]),
+])
+def test_cli_output_into_a_closed_pipe_ends_quietly(name, args):
+    """`watschel-lip ... | head -1`: the reader is gone before the CLI writes; no BrokenPipeError traceback."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)   # every write now fails with EPIPE, deterministically
+    try:
+        p = subprocess.run(_limited([str(ROOT / ".venv" / "bin" / name), *args]), stdout=write_end,
+                           stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=120)
+    finally:
+        os.close(write_end)
+    assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
+    assert p.returncode == 141, (p.returncode, p.stderr)

@@ -9,6 +9,9 @@ got 1e+300", and exit status 2: no usage block, never a traceback.
 from __future__ import annotations
 
 import argparse
+import functools
+import os
+import sys
 
 from .numbers import number, range_text
 
@@ -41,3 +44,19 @@ def option(integer=False, **bounds):
 
     convert.__name__ = "number"  # argparse names the type in some messages
     return convert
+
+
+def pipe_safe(main):
+    """Decorate a CLI's main(): output into a pipe that closes early (`watschel-lip ... | head -3`) ends the
+    program quietly with status 141 (as a process killed by SIGPIPE), not with a BrokenPipeError traceback."""
+    @functools.wraps(main)
+    def wrapper(*args, **kwargs):
+        try:
+            return main(*args, **kwargs)
+        except BrokenPipeError:
+            # Python flushes stdout again at exit, which would raise once more: point it at /dev/null.
+            fd = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(fd, sys.stdout.fileno())
+            os.close(fd)
+            return 141
+    return wrapper

@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from watschel_core.cli import Parser, option
+from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.config import ConfigError, Geometry, load_geometry, load_servos
 from watschel_core.names import JOINT_NAMES, POSE_NAMES
 
@@ -44,6 +44,7 @@ def parser(g: Geometry) -> argparse.ArgumentParser:
     return ap
 
 
+@pipe_safe
 def main(argv=None) -> int:
     try:
         g, cal = load_geometry(), load_servos()

@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from watschel_core.cli import Parser
+from watschel_core.cli import Parser, pipe_safe
 
 from .config import LipConfigError, load_config
 from .mapping import MappingError
@@ -68,6 +68,7 @@ def _keyframes(cfg, out) -> int:
     return 0
 
 
+@pipe_safe
 def main(argv=None) -> int:
     ap = _parser()
     args = ap.parse_args(argv)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from watschel_core.cli import Parser, option
+from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.config import ConfigError, load_geometry
 from watschel_core.sequence import SequenceError, check_count
 from watschel_keyframes.gait import load_gait
@@ -102,6 +102,7 @@ def run(args, seq) -> None:
             print(f"saved {n} bytes to EEPROM{'' if args.no_autoplay else ', plays at boot'}")
 
 
+@pipe_safe
 def main(argv=None) -> int:
     try:
         cap = load_geometry().max_keyframes

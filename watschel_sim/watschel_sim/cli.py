@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from watschel_core.bag import read_messages
-from watschel_core.cli import Parser, option
+from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.names import TOPIC
 from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
@@ -533,6 +533,7 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+@pipe_safe
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:

@@ -13,7 +13,7 @@ import sys
 import threading
 import webbrowser
 
-from watschel_core.cli import Parser
+from watschel_core.cli import Parser, pipe_safe
 from watschel_core.config import ConfigError
 
 from .app import Studio
@@ -42,6 +42,7 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
+@pipe_safe
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     if args.urdf is not None and (os.path.isdir(args.urdf) or not os.access(args.urdf, os.R_OK)):
