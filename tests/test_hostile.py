@@ -218,6 +218,7 @@ CLI_CASES = [
     case("watschel-studio", ["--no-browser"], "--port", COUNT + HUGE_INT + ["0", "65536", "-80"]),
     case("watschel-studio", ["--no-browser", "--port", "18731"], "--gait", PATHS + ["", "no-such-gait"]),
     case("watschel-studio", ["--no-browser", "--port", "18732"], "--urdf", ["/proc/x.urdf", "/dev/null/x", ""]),
+    case("watschel-studio", ["--no-browser", "--port", "18733"], "--host", ["", "999.1.1.1", "bad host!", "8.8.8.8"]),
 ]
 CLIS = sorted({c[0] for c in CLI_CASES})
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 import signal
+import socket
 import sys
 import threading
 import webbrowser
@@ -30,12 +31,31 @@ def _port(text: str) -> int:
     return n
 
 
+def _host(text: str) -> str:
+    """An address this machine can listen on: resolved and bound once (port 0) before the server starts, because
+    the web server binds in a thread of its own and a bad address there left the program waiting forever."""
+    try:
+        infos = socket.getaddrinfo(text, 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except (socket.gaierror, UnicodeError, ValueError) as e:
+        raise argparse.ArgumentTypeError(f"cannot resolve {text!r} ({e})") from None
+    errors = []
+    for family, kind, proto, _, addr in infos:
+        try:
+            with socket.socket(family, kind, proto) as s:
+                s.bind(addr)
+            return text
+        except OSError as e:
+            errors.append(e.strerror or str(e))
+    raise argparse.ArgumentTypeError(f"cannot listen on {text!r} ({'; '.join(dict.fromkeys(errors))}): "
+                                     f"use an address of this machine, e.g. 127.0.0.1 or 0.0.0.0")
+
+
 def parser() -> argparse.ArgumentParser:
     ap = Parser(prog="watschel-studio", description=__doc__.splitlines()[0])
     ap.add_argument("--gait", default="paper",
                     help="gait file to edit, or a name in config/gaits/ (default: paper)")
     ap.add_argument("--port", type=_port, default=8080, help="HTTP port (default 8080; the next free one if taken)")
-    ap.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine only)")
+    ap.add_argument("--host", type=_host, default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine only)")
     ap.add_argument("--no-browser", action="store_true", help="do not open a browser window")
     ap.add_argument("--urdf", default=None, help="robot description (default: urdf/watschel.urdf)")
     ap.add_argument("--foot", default=None, help="foot design of the physics preview (default: config/feet.yaml's)")
