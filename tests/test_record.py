@@ -1,6 +1,7 @@
 """Recording runs as rosbag2 MCAP bags (issue 13, Recording): twin_node records over real DDS, two
 independent readers (rosbags' Reader, the `mcap` package) read the bag back, and `watschel-sim replay`
 plays the recorded sequence in the twin and walks the same distance."""
+import json
 import re
 import subprocess
 import sys
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
@@ -20,6 +22,7 @@ from watschel_core.names import TASK_TOPIC, TOPIC
 from watschel_core.ros import sequence_qos
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
+from watschel_sim.description import load_feet
 
 TYPES = {"/keyframe_sequence": "trajectory_msgs/msg/JointTrajectory",
          "/task_keyframe_sequence": "trajectory_msgs/msg/JointTrajectory",
@@ -76,6 +79,14 @@ def test_twin_node_records_a_bag_both_readers_agree_and_replay_walks_the_same(st
                                                                               gait_seq):
     bag = record_walk(start_node, ros_node, tmp_path, gait_seq)
     assert (bag / "metadata.yaml").is_file()
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    offered = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+               for t in meta["topics_with_message_count"]}
+    assert all(offered.values()), offered                  # every topic says how it was offered
+    assert "transient_local" in str(offered["/keyframe_sequence"]).lower() or \
+        "durability: 1" in str(offered["/keyframe_sequence"]), offered["/keyframe_sequence"]
+    assert meta["custom_data"]["watschel.foot"] == load_feet().default
+    assert json.loads(meta["custom_data"]["watschel.servo"])["speed_deg_s"] > 0
     a, b = read_both(bag)
     assert set(a) == set(TYPES) and {t: v[0] for t, v in a.items()} == TYPES
     assert {t: v[0] for t, v in b.items()} == TYPES

@@ -15,6 +15,8 @@ import os
 import time
 from pathlib import Path
 
+import yaml
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
 
@@ -23,8 +25,23 @@ MAX_SECONDS = 3600.0           # s from the first message to the last one record
 BAG_VERSION = 9                # rosbag2 metadata version written (Jazzy reads 8 and 9)
 
 
+QOS_DURABILITY = {"volatile": QosDurability.VOLATILE, "transient_local": QosDurability.TRANSIENT_LOCAL}
+QOS_RELIABILITY = {"reliable": QosReliability.RELIABLE, "best_effort": QosReliability.BEST_EFFORT}
+_NO_TIME = QosTime(0x7FFFFFFF, 0xFFFFFFFF)   # rosbag2's "infinite" deadline/lifespan/lease
+
+
 class BagError(ValueError):
     """A bag that cannot be written or read; the message names the path."""
+
+
+def offered_qos(depth: int = 10, reliability: str = "reliable", durability: str = "volatile") -> Qos:
+    """The offered QoS profile a connection records in metadata.yaml (what `ros2 bag play` republishes with):
+    keep-last `depth`, reliability 'reliable'/'best_effort', durability 'volatile'/'transient_local'."""
+    if reliability not in QOS_RELIABILITY or durability not in QOS_DURABILITY:
+        raise BagError(f"QoS must be reliability in {list(QOS_RELIABILITY)} and durability in {list(QOS_DURABILITY)}, "
+                       f"got {reliability!r}, {durability!r}")
+    return Qos(QosHistory.KEEP_LAST, int(depth), QOS_RELIABILITY[reliability], QOS_DURABILITY[durability],
+               _NO_TIME, _NO_TIME, QosLiveliness.AUTOMATIC, _NO_TIME, False)
 
 
 def typestore():
@@ -62,12 +79,21 @@ class BagRecorder:
     def open(self) -> bool:
         return self.writer is not None
 
-    def add(self, topic: str, msgtype: str) -> None:
-        """A topic of type `msgtype` ('sensor_msgs/msg/JointState'); KeyError-free: BagError if unknown."""
+    def add(self, topic: str, msgtype: str, qos: Qos | None = None) -> None:
+        """A topic of type `msgtype` ('sensor_msgs/msg/JointState') offered with `qos` (default offered_qos());
+        KeyError-free: BagError if the type is unknown."""
         if msgtype not in self.store.types:
             raise BagError(f"{self.path}: message type '{msgtype}' is not in the ROS 2 Jazzy typestore")
-        self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
+        self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store,
+                                                             offered_qos_profiles=[qos or offered_qos()])
         self.counts[topic] = 0
+
+    def describe(self, key: str, value) -> None:
+        """A key/value of the run (foot design, servo model, gait...) in metadata.yaml's custom_data; `value`
+        is stored as its text."""
+        if self.writer is None:
+            raise BagError(f"{self.path}: the bag is closed")
+        self.writer.set_custom_data(str(key), str(value))
 
     def write(self, topic: str, data: bytes, t_ns: int | None = None) -> bool:
         """Write one message's CDR bytes received at t_ns (default now); False once the bag is closed.
@@ -115,3 +141,18 @@ def read_messages(path: str, topics=None):
                     for c, t, raw in reader.messages(connections=conns)]
     except (ReaderError, OSError, KeyError, ValueError, IndexError, EOFError) as e:
         raise BagError(f"{path}: cannot read the bag: {' '.join(str(e).split()) or type(e).__name__}") from None
+
+
+def read_description(path: str) -> dict:
+    """The run's key/values a recorder stored with describe() (metadata.yaml custom_data; {} if none);
+    BagError if the bag or its metadata cannot be read."""
+    meta = os.path.join(path, "metadata.yaml")
+    try:
+        with open(meta, encoding="utf-8") as f:
+            info = yaml.safe_load(f)["rosbag2_bagfile_information"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as e:
+        raise BagError(f"{path}: cannot read {meta}: {' '.join(str(e).split()) or type(e).__name__}") from None
+    custom = info.get("custom_data") or {}
+    if not isinstance(custom, dict):
+        raise BagError(f"{meta}: custom_data must be a mapping, got {type(custom).__name__}")
+    return {str(k): str(v) for k, v in custom.items()}

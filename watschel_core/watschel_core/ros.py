@@ -18,6 +18,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from .bag import offered_qos
+
 
 def sequence_qos() -> QoSProfile:
     """Reliable + transient_local, depth 1: a late subscriber still gets the last sequence."""
@@ -127,6 +129,13 @@ def guard_parameters(node, names, check, apply) -> None:
     node.add_post_set_parameters_callback(after_set)
 
 
+def bag_qos(profile):
+    """An rclpy QoSProfile as the offered profile a bag records (watschel_core.bag.offered_qos)."""
+    durable = "transient_local" if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"
+    reliable = "best_effort" if profile.reliability == ReliabilityPolicy.BEST_EFFORT else "reliable"
+    return offered_qos(profile.depth, reliable, durable)
+
+
 def record_topics(node, recorder, topics: dict, qos: dict | None = None) -> list:
     """Raw subscriptions that feed a watschel_core.bag.BagRecorder: the bytes as they came over the wire.
 
@@ -140,7 +149,8 @@ def record_topics(node, recorder, topics: dict, qos: dict | None = None) -> list
     for topic, msg_type in topics.items():
         full = node.resolve_topic_name(topic)
         module, name = msg_type.__module__.split(".")[0], msg_type.__name__
-        recorder.add(full, f"{module}/msg/{name}")
+        profile = (qos or {}).get(topic)
+        recorder.add(full, f"{module}/msg/{name}", None if profile is None else bag_qos(profile))
 
         def on_raw(data, full=full):
             if not recorder.write(full, data, node.get_clock().now().nanoseconds) and not told:

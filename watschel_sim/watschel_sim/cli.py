@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from watschel_core.bag import read_messages
+from watschel_core.bag import read_description, read_messages
 from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.names import TOPIC
 from watschel_core.numbers import number
@@ -490,9 +490,14 @@ def recorded_walk(path: str):
 
 def cmd_replay(args) -> int:
     seq, t0, times, xy = recorded_walk(args.bag)
+    from .description import load_feet
     from .twin import Twin
 
-    twin = Twin(args.foot)
+    recorded_foot = read_description(args.bag).get("watschel.foot")
+    foot = args.foot or recorded_foot       # the design the recording says it ran with, unless --feet is given
+    if foot is not None and foot not in load_feet().designs:
+        raise ValueError(f"{args.bag}: foot design {foot!r} is not in config/feet.yaml")
+    twin = Twin(foot)
     twin.advance(t0)             # stand as long as the recorded twin stood
     twin.start(seq)
     run = twin.advance(seq.duration + args.settle)
@@ -516,7 +521,7 @@ def add_replay(sub) -> None:
                                       "with the recorded one")
     p.add_argument("bag", help="a rosbag2 folder twin_node recorded (parameter `record`)")
     p.add_argument("--feet", "--foot", dest="foot", default=None,
-                   help="foot design the recording ran with (default: config/feet.yaml's `default`)")
+                   help="foot design to replay with (default: the one the bag's metadata names, else config/feet.yaml's)")
     p.add_argument("--settle", type=option(low=0, high=60, unit="s"), default=0.5,
                    help="s compared after the sequence ends (twin_node's `settle`, default 0.5)")
     p.set_defaults(func=cmd_replay)

@@ -170,6 +170,9 @@ class TwinNode(Node):
         """The bag of this run (parameter `record`), fed by raw subscriptions on RECORDED."""
         bag = BagRecorder(new_bag_path(self.p["record"], self.get_name()))  # BagError (a ValueError): exit 2
         self._bag_subs = record_topics(self, bag, RECORDED, {TOPIC: latched, TASK_TOPIC: latched})
+        for key, value in (("foot", self.twin.foot), ("targets", self.twin.target_source),
+                           ("servo", json.dumps(self.twin.servo.as_dict(), sort_keys=True))):
+            bag.describe(f"watschel.{key}", value)   # metadata.yaml custom_data: what drove this run
         self.get_logger().info(f"recording {', '.join(RECORDED)} to the bag {bag.path}")
         return bag
 
