@@ -27,9 +27,9 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 from conftest_firmware import F_CPU, EmulatedChip, build_firmware, reference_pulses  # noqa: E402
+from watschel_core import protocol as P  # noqa: E402
 from watschel_core.config import load_geometry, load_servos  # noqa: E402
 from watschel_core.sequence import KeyframeSequence  # noqa: E402
-from watschel_servo_bridge import protocol as P  # noqa: E402
 from watschel_servo_bridge.bridge import Bridge  # noqa: E402
 
 

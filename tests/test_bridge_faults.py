@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from conftest_firmware import reference_pulses, wait_until_holding
+from watschel_core import protocol as P
 from watschel_core.sequence import KeyframeSequence
-from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.bridge import (
     Bridge,
     CapacityError,

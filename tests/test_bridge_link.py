@@ -10,8 +10,8 @@ import pytest
 import yaml
 
 from conftest_firmware import ROOT, EmulatedChip
+from watschel_core import protocol as P
 from watschel_core.sequence import KeyframeSequence
-from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.link import PARAMETERS, Link, ParameterError, Settings, settings
 
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from conftest_firmware import FIRMWARE
+from watschel_core import protocol as P
 from watschel_core.sequence import KeyframeSequence
-from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.bridge import CapacityError, SequenceRejected, to_wire
 
 

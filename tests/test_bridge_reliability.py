@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from conftest_firmware import EmulatedChip, reference_pulses, wait_until_holding
+from watschel_core import protocol as P
 from watschel_core.sequence import KeyframeSequence
-from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.bridge import Bridge, PortError, to_wire
 
 FRAME_CYCLES = 320_000   # 20 ms at 16 MHz

@@ -1,5 +1,5 @@
 /* Watschel serial protocol: the constants of docs/protocol.md (one spec for both sides).
- * watschel_servo_bridge/protocol.py holds the same numbers; tests/test_bridge_protocol.py
+ * watschel_core/protocol.py holds the same numbers; tests/test_bridge_protocol.py
  * parses this header and fails if the two differ. */
 #ifndef WS_PROTOCOL_H
 #define WS_PROTOCOL_H

@@ -12,8 +12,8 @@ mutations of a seed still reach the request handling (fuzz/fuzz_parser.c).
 import sys
 from pathlib import Path
 
+from watschel_core import protocol as P
 from watschel_core.config import load_geometry, load_servos
-from watschel_servo_bridge import protocol as P
 
 FRAMES = 0x80
 POLL = 0x40

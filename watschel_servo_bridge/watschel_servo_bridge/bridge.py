@@ -19,11 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import serial
 
+from watschel_core import protocol as P
 from watschel_core.config import load_servos
 from watschel_core.frames import wire_times
 from watschel_core.numbers import number
-
-from . import protocol as P
 
 # Accepted ranges of the link settings (watschel_core.numbers.number() keywords), for the Bridge, the
 # CLI options and the node parameters alike.

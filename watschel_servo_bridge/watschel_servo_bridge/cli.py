@@ -14,12 +14,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from watschel_core import protocol as P
 from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.config import ConfigError, load_geometry
 from watschel_core.sequence import SequenceError, check_count
 from watschel_keyframes.gait import load_gait
 
-from . import protocol as P
 from .bridge import (
     BAUD,
     DEFAULT_RETRIES,

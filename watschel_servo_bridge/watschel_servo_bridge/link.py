@@ -17,9 +17,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, fields
 
+from watschel_core import protocol as P
 from watschel_core.numbers import flag, number, one_of
 
-from . import protocol as P
 from .bridge import (
     BAUD,
     DEFAULT_RETRIES,
