@@ -5,6 +5,7 @@
 #   make fuzz       frame parser + command handling under libFuzzer, ASan/UBSan (FUZZ_SECONDS=600)
 #   make fuzz-regress  every input of fuzz/corpus/ once (the request sequences of past bugs)
 #   make gen        regenerate gen/ws_config.h from ../config (check-gen: fail if out of date)
+#   make fil        build/libwatschel_fil.so: the chip in lockstep with the twin (watschel_sim.firmware)
 MCU := atmega328p
 F_CPU := 16000000UL
 BUILD := build
@@ -25,7 +26,7 @@ HOST_CFLAGS := -std=c99 -O1 -g -Wall -Wextra -Werror -Icore -Igen
 SIM_CFLAGS := -std=gnu99 -O2 -Wall -Wextra $(shell pkg-config --cflags simavr 2>/dev/null)
 SIM_LIBS := $(shell pkg-config --libs simavr 2>/dev/null || echo -lsimavr) -lelf -lutil -lpthread
 
-.PHONY: all size test fuzz fuzz-build fuzz-regress gen check-gen clean
+.PHONY: all fil size test fuzz fuzz-build fuzz-regress gen check-gen clean
 all: $(BUILD)/watschel.hex $(BUILD)/avr_sim size
 
 $(BUILD)/watschel.elf: $(CORE) $(AVR_SRC) $(HDRS) | $(BUILD)
@@ -46,6 +47,11 @@ size: $(BUILD)/watschel.elf
 
 $(BUILD)/avr_sim: sim/avr_sim.c | $(BUILD)
 	$(CC) $(SIM_CFLAGS) -o $@ $< $(SIM_LIBS)
+
+# Firmware in the loop: the ELF on libsimavr, stepped from Python (ctypes), docs/sim.md.
+fil: $(BUILD)/libwatschel_fil.so $(BUILD)/watschel.elf
+$(BUILD)/libwatschel_fil.so: sim/fil.c | $(BUILD)
+	$(CC) $(SIM_CFLAGS) -fPIC -shared -o $@ $< $(SIM_LIBS)
 
 $(BUILD)/test_core: test/test_core.c $(CORE) $(HDRS) | $(BUILD)
 	$(CC) $(HOST_CFLAGS) -fsanitize=address,undefined -o $@ test/test_core.c $(CORE)

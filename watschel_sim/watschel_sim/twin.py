@@ -12,7 +12,10 @@ watschel_sim.model.load_spec): building a Twin reads a file and compiles it, not
 The servos get what the firmware sends (targets="frames", the default): the sequence's integer-µs
 keyframe pulses (config/servos.yaml), each servo frame's pulse by the firmware's integer interpolation
 and rounding, held for its 20 ms (watschel_core.frames.FramePlayback, docs/frames.md). With
-targets="continuous" they get `KeyframeSequence.sample(t)` every step instead (for comparison).
+targets="continuous" they get `KeyframeSequence.sample(t)` every step instead (for comparison). With
+targets="firmware" the real firmware plays it: the ELF on an emulated ATmega328P in lockstep with the
+physics (watschel_sim.firmware, docs/sim.md "Firmware in the loop"), the sequence sent as the bridge's
+UPLOAD and PLAY frames, each servo's pulse measured on its pin; MuJoCo then advances one step at a time.
 The servo model (`Twin.servo`, watschel_sim.model.ServoModel) then delays the pulse by its latency,
 ignores changes within its deadband, limits the set point's speed, and its actuator's gain, damping
 and torque limit act on the joint. Stepping runs in C (mujoco.rollout) in chunks, so a run is fast
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+from collections import deque
 from dataclasses import dataclass, field
 
 import mujoco
@@ -37,6 +41,7 @@ from watschel_core.frames import FramePlayback, hold_pulses
 from watschel_core.names import LEG_NAMES
 
 from .description import load_feet
+from .firmware import Lockstep
 from .model import (
     ServoModel,
     TwinConfig,
@@ -53,7 +58,8 @@ from .model import (
 )
 
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
-TARGETS = ("frames", "continuous")   # where the servo targets come from: the firmware's frames, or sample(t)
+TARGETS = ("frames", "continuous", "firmware")   # servo targets: the firmware's frames (Python), sample(t),
+                                                # or the emulated chip's pins (firmware in the loop)
 FLOOR_GEOM = "floor"                 # the scene's floor plane (urdf/scene.xml)
 CLEARANCE_CUTOFF = 0.2               # m, geomdist sensors report at most this (the robot is 0.135 m tall)
 _INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
@@ -84,7 +90,7 @@ class Run:
     hinge_names: list = field(default_factory=list)
     foot: str = ""
     servo: ServoModel | None = None   # the servo model it ran with
-    target_source: str = ""           # "frames" or "continuous"
+    target_source: str = ""           # "frames", "continuous" or "firmware"
     fell: bool = False
     fall_time: float | None = None
     blew_up: bool = False
@@ -187,7 +193,9 @@ class Twin:
         one given here is applied to the loaded model (watschel_sim.model.apply_config).
     geometry: the robot sequences are checked against (joint limits, keyframe capacity).
     spec: an MjSpec to compile instead (e.g. `load_spec()` edited into a fixed-base rig).
-    targets: "frames" (what the firmware plays, default) or "continuous" (sample(t) every step).
+    targets: "frames" (what the firmware plays, default), "continuous" (sample(t) every step) or
+        "firmware" (the emulated chip plays it; `twin.firmware` is its watschel_sim.firmware.Lockstep,
+        FirmwareMissing names the make target when the ELF or the library is not built).
     servo: the servo model (default: load_servo(), the nominal or identified one); `twin.servo = ...`
         replaces it, `twin.max_step` is its speed limit per step.
     calibration: the angle <-> pulse map (default: config/servos.yaml).
@@ -223,6 +231,9 @@ class Twin:
         self._nstate = mujoco.mj_stateSize(m, STATE)
         self.servo = servo if servo is not None else load_servo(self.config, self.geometry)
         self.standing = standing_joints(self.config, self.geometry)
+        self.firmware = None
+        if targets == "firmware":
+            self.firmware = Lockstep(self.calibration, m.opt.timestep)
         self._seq = None
         self._seq_t0 = 0.0
         self.reset()
@@ -252,7 +263,7 @@ class Twin:
     def pulses_of_pose(self, q) -> np.ndarray:
         """The pulses (4,) float µs that hold pose q (rad): integers within the hard limits with targets="frames"."""
         q = np.asarray(q, float).reshape(4)
-        if self.target_source == "frames":
+        if self.target_source != "continuous":
             return hold_pulses(q, self.calibration).astype(float)
         return self.calibration.to_pulse_float(q)
 
@@ -273,6 +284,9 @@ class Twin:
         self._ctrl = q.copy()                # the set point: where the servo stands
         self.data.ctrl[self._act] = q
         self._seq = None
+        if self.firmware is not None:   # power-on, then the chip holds the pose (before t = 0)
+            self.firmware.power_on(hold=p)
+            self._late = deque()
         mujoco.mj_forward(self.model, self.data)
 
     def joint_positions(self) -> np.ndarray:
@@ -304,8 +318,10 @@ class Twin:
     # ------------------------------------------------------------------ playback
     def next_frame(self) -> float:
         """When a command given now takes over: frames, the next servo frame start (the firmware's frames
-        count from boot, here from t = 0; PLAY starts at a frame); continuous, now."""
-        if self.target_source != "frames":
+        count from boot, here from t = 0; PLAY starts at a frame); continuous, now. firmware: now before
+        the first step (the chip takes the requests before t = 0), else the next frame start (the
+        chip's PLAY starts later: after its upload, at the frame its ACK names)."""
+        if self.target_source == "continuous" or (self.firmware is not None and self.firmware.origin is None):
             return self.time
         frame_us = round(self.calibration.frame_period * 1e6)
         return -(-round(self.time * 1e6) // frame_us) * frame_us * 1e-6
@@ -316,10 +332,16 @@ class Twin:
         frames: FramePlayback of seq's wire keyframes from the start pose's pulses, frame 0 at
         next_frame(); until then the previous command goes on. continuous: seq.sample(t - now, start).
         Run.time counts from now. ValueError (SequenceError) names what is wrong before anything changes.
+        firmware: UPLOAD + PLAY to the chip; it plays from the pulses it holds when PLAY comes (`start`
+        is not used), from the frame after the next.
         """
         seq.validate(self.geometry)
         held = self._sent.copy() if start is None else self.pulses_of_pose(start)
         cal = self.calibration
+        if self.firmware is not None:
+            self.firmware.play(seq)
+            self._seq, self._seq_t0 = seq, self.time
+            return
         if self.target_source == "frames":
             play = FramePlayback.from_sequence(seq, cal, repeat=1, start=held.astype(np.int64))
 
@@ -340,6 +362,8 @@ class Twin:
 
     def pulses(self, times) -> np.ndarray:
         """The pulses (n, 4) float µs sent at absolute sim times (integers with targets="frames")."""
+        if self.firmware is not None:
+            raise ValueError("targets='firmware': the chip's pulses are known only as it runs (Run.target)")
         return self._cmd.pulses(times)
 
     def targets(self, times) -> np.ndarray:
@@ -360,16 +384,19 @@ class Twin:
         m, d = self.model, self.data
         n = max(1, int(round(seconds / m.opt.timestep)))
         wall = _time.perf_counter()
-        times = self.time + m.opt.timestep * np.arange(n)  # ctrl of step k is applied from times[k]
-        sent, acted, ctrl = self._servo_path(times)
-        target = self.calibration.to_angle(sent)
-        full = np.tile(d.ctrl, (n, 1))
-        full[:, self._act] = ctrl
-        state0 = np.empty(self._nstate)
-        mujoco.mj_getState(m, d, state0, STATE)
         bad_before = _instability_count(d)
-        states, sens = rollout.rollout(m, d, state0[None], full[None], initial_warmstart=d.qacc_warmstart[None])
-        states, sens = states[0], sens[0]
+        if self.firmware is not None:
+            states, sens, sent, acted, ctrl = self._step_firmware(n)
+        else:
+            times = self.time + m.opt.timestep * np.arange(n)  # ctrl of step k is applied from times[k]
+            sent, acted, ctrl = self._servo_path(times)
+            full = np.tile(d.ctrl, (n, 1))
+            full[:, self._act] = ctrl
+            state0 = np.empty(self._nstate)
+            mujoco.mj_getState(m, d, state0, STATE)
+            states, sens = rollout.rollout(m, d, state0[None], full[None], initial_warmstart=d.qacc_warmstart[None])
+            states, sens = states[0], sens[0]
+        target = self.calibration.to_angle(sent)
         blew = (not np.all(np.isfinite(states))) or _instability_count(d) > bad_before
         if blew:
             finite = np.all(np.isfinite(states), axis=1)
@@ -395,6 +422,38 @@ class Twin:
                                f"hip height {run.base_pos[k, 2]:.4f} m")
         run.wall_time = _time.perf_counter() - wall
         return run
+
+    def _step_firmware(self, n: int):
+        """n physics steps in lockstep with the chip (targets="firmware"): each step the servo gets the
+        latest pulse completed on its pin (latency: that of latency_frames frames earlier), the chip runs
+        the step's cycles, then MuJoCo one mj_step. Returns (states, sensors, sent, acted, set points)."""
+        m, d, lock = self.model, self.data, self.firmware
+        lock.begin()   # t = 0: the start of the frame PLAY starts at (no-op once running)
+        late = int(round(self._servo.latency_frames * self.calibration.frame_period / m.opt.timestep))
+        while len(self._late) < late:
+            self._late.appendleft(self._sent.copy())
+        while len(self._late) > late:
+            self._late.popleft()
+        states, sens = np.empty((n, self._nstate)), np.empty((n, m.nsensordata))
+        sent, acted, ctrl = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
+        to_angle, servo, dt, act = self.calibration.to_angle, self._servo, m.opt.timestep, self._act
+        held, c = self._acted, self._ctrl
+        for k in range(n):
+            sent[k] = lock.latest_us                      # completed before this step (causal)
+            if late:
+                self._late.append(sent[k])
+                received = self._late.popleft()
+            else:
+                received = sent[k]
+            ck, ak, c = servo_setpoints(received[None], servo, dt, to_angle, held, c)
+            held, acted[k], ctrl[k] = ak[0], ak[0], ck[0]
+            d.ctrl[act] = c
+            lock.step()                                   # hooks, then the chip's cycles of this step
+            mujoco.mj_step(m, d)
+            mujoco.mj_getState(m, d, states[k], STATE)
+            sens[k] = d.sensordata
+        lock.drain()
+        return states, sens, sent, acted, ctrl
 
     def _record(self, states, sens, target, ctrl) -> Run:
         """The Run of rolled-out states and sensor rows."""
@@ -436,7 +495,10 @@ class Twin:
     def hold(self, seconds: float, q=None) -> Run:
         """Send the pulses of servo angles q (default: those sent now) from the next frame on, for `seconds`."""
         held = self._sent.copy() if q is None else self.pulses_of_pose(q)
-        self._cmd = _Command(self.next_frame(), held, before=self._cmd.detached())
+        if self.firmware is not None:
+            self.firmware.hold(held)
+        else:
+            self._cmd = _Command(self.next_frame(), held, before=self._cmd.detached())
         self._seq = None
         runs, done = [], 0.0
         while done < seconds - 1e-12:
