@@ -113,7 +113,7 @@ static void pin_change(struct avr_irq_t *irq, uint32_t value, void *param)
 static void logger(struct avr_t *a, const int level, const char *fmt, va_list ap)
 {
     (void)a;
-    if (level <= LOG_WARNING)
+    if (level <= LOG_ERROR)   /* not the timer-mode notes of every boot */
         vfprintf(stderr, fmt, ap);
 }
 

@@ -1,7 +1,7 @@
 """`watschel-sim`: command line of the twin. Subcommands register themselves in SUBCOMMANDS.
 
     watschel-sim render --gait paper --profile sim --out run.mp4 --png run.png
-    watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json]
+    watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json] [--firmware]
     watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
     watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
@@ -34,6 +34,7 @@ from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
 from watschel_keyframes.gaitfile import block, dump
 
+from .firmware import FirmwareMissing, firmware_files
 from .render import select_gl, write_video
 
 MAX_FPS = 240.0  # frames per second of a rendered video (4 physics steps a frame)
@@ -165,6 +166,11 @@ def _servo(args):
 def cmd_walk(args) -> int:
     gait = _gait(args)
     writable_dir(args.out, "--out")
+    if args.firmware:
+        try:
+            firmware_files()   # the ELF and the lockstep library, before anything runs
+        except FirmwareMissing as e:
+            raise bad("--firmware", e) from None
     if not args.no_video:
         select_gl()  # before anything imports mujoco
     from .report import summary, write_report
@@ -180,7 +186,7 @@ def cmd_walk(args) -> int:
     except ValueError as e:
         raise bad("--cycles" if duration is None else "--duration", e) from None
     result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle,
-                  servo=servo)
+                  servo=servo, targets="firmware" if args.firmware else "frames")
     files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video)
     s = summary(result)
     if args.json:
@@ -206,6 +212,9 @@ def add_walk(sub) -> None:
                    help="servo speed limit in deg/s (default: the twin's servo; range: config/twin.yaml servo.ranges)")
     p.add_argument("--latency-frames", type=option(integer=True, low=0), default=None, metavar="N",
                    help="servo latency in 20 ms frames (default: the twin's servo; range: config/twin.yaml)")
+    p.add_argument("--firmware", action="store_true",
+                   help="the real firmware drives the servos: its ELF on an emulated ATmega328P in lockstep "
+                        "(docs/sim.md; build it with `make -C firmware fil`); summary.json target_source")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (no OpenGL needed)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")

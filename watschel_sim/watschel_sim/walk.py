@@ -197,16 +197,18 @@ def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_o
 
 def walk(gait="paper", profile: str = "sim", foot: str | None = None, cycles: int | None = None,
          duration: float | None = None, settle: float = 0.5, twin: Twin | None = None,
-         perturbation: Perturbation | None = None, compare: bool = True, servo: ServoModel | None = None) -> WalkResult:
+         perturbation: Perturbation | None = None, compare: bool = True, servo: ServoModel | None = None,
+         targets: str = "frames") -> WalkResult:
     """One walking episode and its metrics (and, with compare, the LIP reference and comparison).
 
     servo: the servo model of the twin built here (default load_servo(); ignored with `twin`).
+    targets: where that twin's servo targets come from (Twin's `targets`: "firmware" runs the chip).
     """
     g = gait if isinstance(gait, Gait) else load_gait(gait_path(gait))
     g.durations(profile)
     plan_episode(g, profile, cycles, duration, settle if duration is None else 0.0)  # bad input fails before a twin
     if twin is None:
-        twin = perturbed_twin(foot, perturbation, servo=servo)
+        twin = perturbed_twin(foot, perturbation, targets=targets, servo=servo)
     poses = g.joint_poses(twin.geometry)
     run, names, key_times = play_gait(twin, g, profile, cycles=cycles, duration=duration,
                                       settle=settle if duration is None else 0.0, poses=poses)
@@ -312,7 +314,7 @@ def walk_metrics(result: WalkResult) -> dict:
     both = run.contacts.all(axis=1)
     return {
         "gait": g.name if g else "received", "gait_file": g.source if g else "", "profile": result.profile,
-        "foot": result.foot, "perturbation": result.perturbation.label,
+        "foot": result.foot, "perturbation": result.perturbation.label, "target_source": run.target_source,
         "distance_m": distance, "duration_s": duration,
         "speed_m_s": distance / duration if duration > 0 else 0.0,
         "fell": bool(run.fell), "fall_time_s": run.fall_time, "blew_up": bool(run.blew_up), "message": run.message,
