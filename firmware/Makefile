@@ -13,8 +13,8 @@ PYTHON ?= $(if $(wildcard ../.venv/bin/python),../.venv/bin/python,python3)
 FUZZ_SECONDS ?= 600
 FUZZ_MAX_LEN ?= 512
 
-CORE := core/ws_crc.c core/ws_parser.c core/ws_store.c core/ws_player.c core/ws_app.c
-AVR_SRC := avr/main.c avr/uart.c avr/servo.c
+CORE := core/ws_crc.c core/ws_parser.c core/ws_store.c core/ws_player.c core/ws_adapt.c core/ws_app.c
+AVR_SRC := avr/main.c avr/uart.c avr/servo.c avr/twi.c
 HDRS := $(wildcard core/*.h avr/*.h) gen/ws_config.h
 INC := -Icore -Igen -Iavr
 
@@ -36,9 +36,10 @@ $(BUILD)/watschel.hex: $(BUILD)/watschel.elf
 	avr-objcopy -O ihex -R .eeprom $< $@
 
 # Flash = .text + .data; static RAM = .data + .bss (the stack gets the rest of the 2048 bytes).
-# The deepest call path uses about 112 bytes of stack and STATUS must show >= 100 never used: the
-# build fails below STACK_MIN (raise sequence.max_keyframes only while this passes).
-STACK_MIN := 230
+# The deepest call path uses about 112 bytes of stack (plus an interrupt's pushes) and STATUS shows how
+# much was never used: the build fails below STACK_MIN left for the stack, 200 since the IMU (issue 14:
+# at least 200 B stay; raise sequence.max_keyframes only while this passes).
+STACK_MIN := 200
 size: $(BUILD)/watschel.elf
 	@avr-size -A $< | awk -v min=$(STACK_MIN) '/^\.text/{t=$$2} /^\.data/{d=$$2} /^\.bss/{b=$$2} \
 	END{printf "flash: %d of 32768 bytes (%.1f%%)\nram: %d of 2048 bytes static (%.1f%%), %d left for the stack\n", \

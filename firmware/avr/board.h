@@ -26,4 +26,11 @@ uint32_t servo_frame(void);                /* frame being output now (0 = the fi
 /* Pulses for frame `frame`; 0 if that frame has already started (compute again for the next). */
 uint8_t servo_set(uint32_t frame, const uint16_t pulse_us[WS_SERVO_COUNT]);
 uint16_t servo_late_edges(void);          /* edges written late (never expected) */
+
+/* The MPU-6050's set-up, then a burst read of its 14 data bytes into buf every WS_IMU_PERIOD_MS. */
+void twi_init(volatile uint8_t *buf);
+void twi_tick(void);                      /* from the 1 ms clock interrupt */
+uint8_t twi_ready(void);                  /* a sample in buf waits for the main loop */
+uint8_t twi_taken(void);                  /* 1 once per new sample: buf holds it until the next call */
+uint16_t twi_errors(void);
 #endif

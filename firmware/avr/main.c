@@ -6,6 +6,7 @@
 #include <util/atomic.h>
 #include "board.h"
 #include "ws_app.h"
+#include "ws_adapt.h"
 #include "ws_hal.h"
 
 static ws_app_t app;
@@ -23,6 +24,7 @@ void clock_init(void)
 ISR(TIMER0_COMPA_vect)
 {
     ms++;
+    twi_tick();
 }
 
 uint32_t clock_ms(void)
@@ -62,6 +64,7 @@ uint16_t ws_hal_stack_free(void)
 
 uint16_t ws_hal_late_edges(void) { return servo_late_edges(); }
 uint16_t ws_hal_rx_overruns(void) { return uart_overruns(); }
+uint16_t ws_hal_imu_errors(void) { return twi_errors(); }
 
 /* The reset flags at boot (MCUSR: power-on, reset pin, brown-out, watchdog = WS_RESET_* bits). */
 static uint8_t reset_cause;
@@ -71,7 +74,7 @@ uint8_t ws_hal_reset_cause(void) { return reset_cause; }
 static void idle(void)
 {
     cli();
-    if (!uart_rx_ready()) {
+    if (!uart_rx_ready() && !twi_ready()) {
         set_sleep_mode(SLEEP_MODE_IDLE);
         sleep_enable();
         sei();
@@ -94,6 +97,7 @@ int main(void)
     servo_init(app.pulses);   /* frame 0: home pose (or the held pose of an autoplay) */
     uart_init();
     sei();
+    twi_init(app.imu.bytes);
     for (;;) {
         uint8_t b;
         uint32_t now = servo_frame();
@@ -102,6 +106,8 @@ int main(void)
             ws_app_frame(&app, now + 1, out);
             if (!servo_set(now + 1, out))
                 ws_app_frame_missed(&app);   /* it had begun: counted late, the next is computed now */
+        } else if (twi_taken()) {   /* an IMU sample: the roll estimate (ws_adapt.c) */
+            ws_app_imu(&app);
         } else if (uart_getc(&b)) {
             ws_app_rx(&app, b, clock_ms());
         } else if (!ws_app_poll(&app, clock_ms())) {

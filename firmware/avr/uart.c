@@ -4,11 +4,13 @@
 #include <util/atomic.h>
 #include "board.h"
 
-/* Sizes are powers of two. The main loop takes a received byte within a few ms whatever it does (a
+/* RX_SIZE is a power of two. The main loop takes a received byte within a few ms whatever it does (a
  * servo frame, an UPLOAD chunk): 32 bytes are 2.8 ms of line. The transmit ring holds any one reply
- * (STATUS: 59 bytes); nothing ever waits for it: a reply that does not fit is dropped (STATUS). */
+ * (STATUS: 68 bytes with protocol 4); nothing ever waits for it: a reply that does not fit is dropped
+ * (STATUS). */
 #define RX_SIZE 32
-#define TX_SIZE 64
+#define TX_SIZE 72
+#define TX_NEXT(i) ((uint8_t)((i) + 1 == TX_SIZE ? 0 : (i) + 1))
 static volatile uint8_t rx_buf[RX_SIZE], tx_buf[TX_SIZE];
 static volatile uint8_t rx_head, rx_tail, tx_head, tx_tail;
 static volatile uint16_t overruns;
@@ -41,7 +43,7 @@ ISR(USART_UDRE_vect)
         return;
     }
     UDR0 = tx_buf[tx_tail];
-    tx_tail = (uint8_t)((tx_tail + 1) & (TX_SIZE - 1));
+    tx_tail = TX_NEXT(tx_tail);
 }
 
 uint8_t uart_getc(uint8_t *byte)
@@ -60,12 +62,13 @@ uint8_t uart_rx_ready(void)
 
 uint8_t uart_tx_free(void)
 {
-    return (uint8_t)((tx_tail - tx_head - 1) & (TX_SIZE - 1));
+    uint8_t used = (uint8_t)(tx_head >= tx_tail ? tx_head - tx_tail : TX_SIZE - tx_tail + tx_head);
+    return (uint8_t)(TX_SIZE - 1 - used);
 }
 
 void uart_tx_put(uint8_t byte)
 {
-    uint8_t next = (uint8_t)((tx_head + 1) & (TX_SIZE - 1));
+    uint8_t next = TX_NEXT(tx_head);
     if (next == tx_tail)
         return;   /* full: never waited for (the caller checked uart_tx_free() first) */
     tx_buf[tx_head] = byte;

@@ -118,6 +118,8 @@ void ws_app_init(ws_app_t *a)
     a->naks = a->late_frames = a->tx_dropped = 0;
     a->last_error = WS_ERR_NONE;
     a->flags = a->moving = 0;
+    ws_imu_init(&a->imu);
+    ws_adapt_start(&a->adapt, 0);
     boot_from_eeprom(a);
 }
 
@@ -152,6 +154,16 @@ static uint8_t status_flags(const ws_app_t *a)
     return f;
 }
 
+static uint8_t imu_flags(const ws_app_t *a)
+{
+    uint8_t f = a->imu.flags;
+    if (a->adapt.on && a->player.state == WS_STATE_PLAYING)
+        f |= WS_IMU_ADAPTING;
+    if (a->adapt.on & WS_ADAPT_PAUSED)
+        f |= WS_IMU_PAUSED;
+    return f;
+}
+
 static void on_status(ws_app_t *a)
 {
     const ws_player_t *pl = &a->player;
@@ -183,6 +195,22 @@ static void on_status(ws_app_t *a)
     put16(a, ws_hal_rx_overruns());
     put16(a, a->tx_dropped);
     put8(a, ws_hal_reset_cause());
+    put16(a, (uint16_t)ws_imu_roll(&a->imu));          /* protocol 4 */
+    put16(a, (uint16_t)ws_imu_rate(&a->imu));
+    put32(a, (uint32_t)a->adapt.correction_ms);
+    put8(a, imu_flags(a));
+    reply_end(a);
+}
+
+static void on_imu(ws_app_t *a)
+{
+    if (!reply(a, WS_MSG_IMU_REPLY, WS_IMU_LEN))
+        return;
+    put8(a, imu_flags(a));
+    put16(a, a->imu.samples);
+    put16(a, ws_hal_imu_errors());
+    for (uint8_t i = 0; i < WS_IMU_RAW_LEN; i++)
+        put8(a, a->imu.bytes[i]);
     reply_end(a);
 }
 
@@ -210,10 +238,19 @@ static void on_upload(ws_app_t *a, const uint8_t *pl, uint8_t len)
     reply_end(a);
 }
 
-static void on_play(ws_app_t *a, const uint8_t *pl)
+static void on_play(ws_app_t *a, const uint8_t *pl, uint8_t len)
 {
     uint16_t id = rd16(pl), repeat = rd16(pl + 2);
+    uint8_t flags = len == WS_PLAY_FLAGS_LEN ? pl[4] : 0;
     const ws_slot_t *s = &a->store.active;
+    if (flags & (uint8_t)~WS_PLAY_ADAPT) {
+        nak(a, WS_MSG_PLAY, WS_ERR_BAD_ARGUMENT, flags, 0);
+        return;
+    }
+    if ((flags & WS_PLAY_ADAPT) && !(a->imu.flags & WS_IMU_CALIBRATED)) {
+        nak(a, WS_MSG_PLAY, WS_ERR_NO_IMU, a->imu.flags, 0);
+        return;
+    }
     if (!s->valid) {
         nak(a, WS_MSG_PLAY, WS_ERR_NO_SEQUENCE, id, 0);
         return;
@@ -225,6 +262,7 @@ static void on_play(ws_app_t *a, const uint8_t *pl)
     /* t = 0 is the frame after the last one computed; the pose held is that frame's. */
     uint32_t start = a->computed_for + 1;
     uint32_t d = ws_player_play(&a->player, &a->store, s, repeat, start, a->pulses);
+    ws_adapt_start(&a->adapt, flags & WS_PLAY_ADAPT);
     if (!reply(a, WS_MSG_ACK, WS_ACK_PLAY_LEN))
         return;
     put8(a, WS_MSG_PLAY);
@@ -324,12 +362,14 @@ static void dispatch(ws_app_t *a)
         nak(a, type, WS_ERR_BAD_VERSION, ws_parser_version(ps), WS_PROTOCOL_VERSION);
         return;
     }
-    if (type < WS_MSG_HELLO || type > WS_MSG_SAVE) {
+    if ((type < WS_MSG_HELLO || type > WS_MSG_SAVE) && type != WS_MSG_IMU) {
         nak(a, type, WS_ERR_UNKNOWN_TYPE, type, 0);
         return;
     }
     /* payload length by request type (UPLOAD: checked per chunk); a switch, not a table in RAM */
     uint8_t want = type == WS_MSG_PLAY ? WS_PLAY_LEN : type == WS_MSG_SAVE ? WS_SAVE_LEN : 0;
+    if (type == WS_MSG_PLAY && len == WS_PLAY_FLAGS_LEN)
+        want = len;   /* protocol 4: the optional flags byte */
     if (type != WS_MSG_UPLOAD && len != want) {
         nak(a, type, WS_ERR_BAD_LENGTH, len, want);
         return;
@@ -337,7 +377,8 @@ static void dispatch(ws_app_t *a)
     switch (type) {
     case WS_MSG_HELLO: on_info(a); break;
     case WS_MSG_UPLOAD: on_upload(a, ws_parser_payload(ps), len); break;
-    case WS_MSG_PLAY: on_play(a, ws_parser_payload(ps)); break;
+    case WS_MSG_PLAY: on_play(a, ws_parser_payload(ps), len); break;
+    case WS_MSG_IMU: on_imu(a); break;
     case WS_MSG_STOP: on_stop(a); break;
     case WS_MSG_STATUS: on_status(a); break;
     default: on_save(a, ws_parser_payload(ps)); break;
@@ -382,6 +423,8 @@ void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT])
     a->moving = a->player.state == WS_STATE_PLAYING;
     if (a->moving && frame > a->computed_for + 1)
         count_late(a, frame - a->computed_for - 1);
+    if (a->adapt.on && a->moving)   /* (A6) the adaptive clock; off: adj_ms stays 0 */
+        a->player.adj_ms = (int8_t)((int16_t)ws_adapt_frame(&a->adapt, &a->imu) - WS_FRAME_MS);
     ws_player_frame(&a->player, &a->store, frame, out);
     for (uint8_t i = 0; i < WS_SERVO_COUNT; i++) {   /* whatever arrives, never past a limit */
         if (out[i] < ws_pulse_min[i])
@@ -397,4 +440,10 @@ void ws_app_frame_missed(ws_app_t *a)
 {
     if (a->moving)
         count_late(a, 1);
+}
+
+void ws_app_imu(ws_app_t *a)
+{
+    a->imu.flags |= WS_IMU_FOUND;
+    ws_imu_update(&a->imu);
 }

@@ -2,6 +2,7 @@
 #ifndef WS_APP_H
 #define WS_APP_H
 #include <stdint.h>
+#include "ws_adapt.h"
 #include "ws_parser.h"
 #include "ws_player.h"
 #include "ws_store.h"
@@ -16,6 +17,8 @@ typedef struct {
     uint16_t tx_crc;                       /* CRC of the reply being queued */
     uint8_t last_error, flags;
     uint8_t moving;                        /* the frame last computed was one of a playback */
+    ws_imu_t imu;                          /* the IMU's roll estimate (ws_adapt.h) */
+    ws_adapt_t adapt;                      /* the adaptive clock of the current PLAY */
 } ws_app_t;
 
 extern const WS_FLASH uint16_t ws_home_pulse[WS_SERVO_COUNT];
@@ -31,6 +34,8 @@ uint8_t ws_app_poll(ws_app_t *a, uint32_t now_ms);
 /* Pulses for servo frame `frame` (> computed_for), clamped to the limits. Frames skipped since the
  * last one computed are counted late (while playing). */
 void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT]);
+/* An IMU sample arrived in a->imu.bytes (the 14 data bytes read from the MPU-6050). */
+void ws_app_imu(ws_app_t *a);
 /* The frame just computed could not be armed in time (it had started): counted late. */
 void ws_app_frame_missed(ws_app_t *a);
 #endif

@@ -16,4 +16,6 @@ uint16_t ws_hal_late_edges(void);
 uint16_t ws_hal_rx_overruns(void);
 /* Why the chip last started: WS_RESET_* bits (the reset flags at boot). */
 uint8_t ws_hal_reset_cause(void);
+/* Failed IMU bus transactions (NACK, bus error) since boot. */
+uint16_t ws_hal_imu_errors(void);
 #endif

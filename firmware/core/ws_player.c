@@ -23,6 +23,7 @@ void ws_player_init(ws_player_t *pl, const uint16_t home[WS_SERVO_COUNT])
     pl->slot.n = 0;
     pl->cycle = 0;
     pl->t_ms = 0;
+    pl->adj_ms = 0;
     pl->k = 0;
     copy(pl->hold, home);
     copy(pl->start, home);
@@ -59,6 +60,7 @@ uint32_t ws_player_play(ws_player_t *pl, const ws_store_t *s, const ws_slot_t *s
     pl->start_frame = pl->clock_frame = start_frame;
     pl->clock_ms = 0;
     pl->t_ms = 0;
+    pl->adj_ms = 0;
     copy(pl->start, from);
     uint32_t t = 0;
     for (uint16_t k = 0; k < slot->n; k++) {
@@ -84,6 +86,8 @@ void ws_player_stop(ws_player_t *pl, const uint16_t pose[WS_SERVO_COUNT])
 static uint8_t run_clock(ws_player_t *pl, uint32_t frame)
 {
     uint32_t tc = pl->clock_ms + (frame - pl->clock_frame) * (uint32_t)WS_FRAME_MS;
+    tc += (uint32_t)(int32_t)pl->adj_ms;   /* (A6) adaptive clock; >= the last frame's clock */
+    pl->adj_ms = 0;
     uint32_t d = pl->duration_ms;
     pl->t_ms = (frame - pl->start_frame) * (uint32_t)WS_FRAME_MS;
     pl->clock_frame = frame;

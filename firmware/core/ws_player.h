@@ -22,6 +22,8 @@ typedef struct {
     uint32_t tk0, tk1;                /* times of keyframes k-1 and k (ms, within the cycle) */
     uint16_t p0[WS_SERVO_COUNT], p1[WS_SERVO_COUNT];   /* their pulses (p0: scratch while k = 0) */
     uint16_t t0;                      /* time of keyframe 0 (ms) */
+    int8_t adj_ms;                    /* gyro-adaptive clock (ws_adapt.c): added once to the next frame's
+                                         advance, in [-WS_FRAME_MS, 0]; 0 = the open loop (A6) */
 } ws_player_t;
 
 void ws_player_init(ws_player_t *pl, const uint16_t home[WS_SERVO_COUNT]);

@@ -6,8 +6,8 @@
 
 #define WS_SYNC0 0xA5
 #define WS_SYNC1 0x5A
-#define WS_PROTOCOL_VERSION 2
-#define WS_FW_VERSION_MAJOR 2
+#define WS_PROTOCOL_VERSION 4   /* 4: the IMU (PLAY flags, STATUS roll, IMU); after calfw's 3 */
+#define WS_FW_VERSION_MAJOR 4
 #define WS_FW_VERSION_MINOR 0
 
 /* The line: 8N1 at this rate (the 16 MHz chip: UBRR 16 with U2X, 117647 baud, +2.1 %). */
@@ -36,11 +36,13 @@
 #define WS_MSG_STOP 0x04
 #define WS_MSG_STATUS 0x05
 #define WS_MSG_SAVE 0x06
+#define WS_MSG_IMU 0x0C           /* the IMU's last sample and its counters */
 /* Replies (firmware -> host); each echoes the request's TAG. */
 #define WS_MSG_ACK 0x80
 #define WS_MSG_INFO 0x81
 #define WS_MSG_NAK 0x82
 #define WS_MSG_STATUS_REPLY 0x85
+#define WS_MSG_IMU_REPLY 0x8C
 
 /* NAK error codes (also STATUS last_error). */
 #define WS_ERR_NONE 0
@@ -57,6 +59,7 @@
 #define WS_ERR_SEQ_CRC 11
 #define WS_ERR_EEPROM 12
 #define WS_ERR_BAD_ARGUMENT 13
+#define WS_ERR_NO_IMU 17           /* PLAY with the adaptive clock, but no calibrated IMU */
 
 /* Player states (STATUS state). */
 #define WS_STATE_HOLDING 0
@@ -75,15 +78,20 @@
 #define WS_RESET_BROWN_OUT 0x04  /* supply dipped below the brown-out level (servos starting at once) */
 #define WS_RESET_WATCHDOG 0x08
 
+/* PLAY flags (the optional fifth payload byte). */
+#define WS_PLAY_ADAPT 0x01      /* the gyro-adaptive keyframe clock (docs/adapt.md); off: the open loop */
+
 /* SAVE flags. */
 #define WS_SAVE_AUTOPLAY 0x01   /* play the saved sequence at boot */
 #define WS_SAVE_ERASE 0x02      /* invalidate the EEPROM copy instead */
 
 /* Payload lengths (fixed): requests with a payload, then the replies. */
 #define WS_PLAY_LEN 4          /* seq_id u16, repeat u16 */
+#define WS_PLAY_FLAGS_LEN 5    /* ... flags u8 (WS_PLAY_*) */
 #define WS_SAVE_LEN 3          /* flags u8, repeat u16 */
 #define WS_INFO_LEN 30
-#define WS_STATUS_LEN 51
+#define WS_STATUS_LEN 60
+#define WS_IMU_LEN 19          /* flags u8, samples u16, errors u16, the 14 data bytes as read (0x3B-0x48) */
 #define WS_NAK_LEN 5           /* request u8, code u8, detail u16, extra u8 */
 #define WS_ACK_UPLOAD_LEN 6    /* request u8, seq_id u16, received u16, committed u8 */
 #define WS_ACK_PLAY_LEN 9      /* request u8, start_frame u32, duration_ms u32 */

@@ -6,14 +6,15 @@
  * protocol bytes into UART0 while the UART takes them (XON), drains its replies, and reads the servo
  * pulses measured on D8-D11 (PB0-PB3, JOINT_NAMES order): rising to falling edge in CPU cycles, the
  * latest completed pulse per pin, and a log of every completed pulse. Everything per cycle stays in C:
- * Python pays one call per physics step. A later peripheral (the MPU-6050 on TWI) attaches here as
- * simavr IRQs and is filled by the host between steps. */
+ * Python pays one call per physics step. An MPU-6050 (I2C address 0x68) answers on the chip's TWI: its
+ * register file lives here (mpu_*), and the host fills one sample of it between steps (fil_imu_sample). */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <avr_ioport.h>
+#include <avr_twi.h>
 #include <avr_uart.h>
 #include <sim_avr.h>
 #include <sim_elf.h>
@@ -26,14 +27,37 @@
 #define QUEUE 8192             /* UART bytes each way */
 #define RECENT 8               /* the latest completed pulses per pin, for fil_step's hand-over */
 
+/* MPU-6050 (InvenSense PS-MPU-6000A-00 rev 3.4, RM-MPU-6000A-00 rev 4.2): the registers the firmware
+ * uses, their reset values and the conversion of the host's physical sample by the full-scale bits. */
+#define MPU_ADDR 0x68          /* AD0 low */
+#define MPU_CONFIG 0x1A
+#define MPU_GYRO_CONFIG 0x1B   /* FS_SEL bits 4:3: +-250, 500, 1000, 2000 deg/s */
+#define MPU_ACCEL_CONFIG 0x1C  /* AFS_SEL bits 4:3: +-2, 4, 8, 16 g */
+#define MPU_ACCEL_XOUT_H 0x3B  /* 0x3B-0x48: accel x y z, temp, gyro x y z, big-endian */
+#define MPU_DATA_LEN 14
+#define MPU_PWR_MGMT_1 0x6B    /* reset 0x40: SLEEP; bit 7 DEVICE_RESET */
+#define MPU_WHO_AM_I 0x75      /* reads 0x68 */
+#define MPU_G 9.80665          /* m/s^2 per g */
+
 struct fil;
 typedef struct {
     struct fil *f;
     int pin;
 } fil_pin_t;
 
+typedef struct {
+    uint8_t reg[128];
+    uint8_t ptr;                              /* register pointer, auto-incremented */
+    int present, selected, first, reading;
+    int pending;                              /* a sample waits for the bus to go idle (consistent burst) */
+    double accel[3], gyro[3], temp;           /* the pending sample: m/s^2, rad/s, deg C */
+    uint64_t transactions, bytes_read;
+} mpu_t;
+
 typedef struct fil {
     avr_t *avr;
+    mpu_t mpu;
+    avr_irq_t *twi_in;
     fil_pin_t pin[PINS];
     avr_irq_t *uart_in;
     int xon, state;
@@ -110,6 +134,125 @@ static void pin_change(struct avr_irq_t *irq, uint32_t value, void *param)
     f->recent_width[i][r] = w;
 }
 
+/* ------------------------------------------------------------------ the MPU-6050 on TWI */
+static void mpu_reset(mpu_t *m)
+{
+    memset(m->reg, 0, sizeof m->reg);
+    m->reg[MPU_PWR_MGMT_1] = 0x40;
+    m->reg[MPU_WHO_AM_I] = MPU_ADDR;
+    m->ptr = 0;
+    m->selected = m->first = m->reading = 0;
+}
+
+static void put_be16(uint8_t *p, double v)
+{
+    long x = v < 0 ? (long)(v - 0.5) : (long)(v + 0.5);
+    if (x > 32767)
+        x = 32767;
+    if (x < -32768)
+        x = -32768;
+    p[0] = (uint8_t)((uint16_t)x >> 8);
+    p[1] = (uint8_t)x;
+}
+
+/* The data registers from the pending sample, by the full-scale bits (datasheet 6.1, 6.2, 4.18). */
+static void mpu_latch(mpu_t *m)
+{
+    if (!m->pending || (m->reg[MPU_PWR_MGMT_1] & 0x40))   /* asleep: the data registers keep their values */
+        return;
+    double lsb_g = 16384.0 / (1 << ((m->reg[MPU_ACCEL_CONFIG] >> 3) & 3));
+    double lsb_dps = 131.0 / (1 << ((m->reg[MPU_GYRO_CONFIG] >> 3) & 3));
+    uint8_t *d = &m->reg[MPU_ACCEL_XOUT_H];
+    for (int i = 0; i < 3; i++) {
+        put_be16(d + 2 * i, m->accel[i] / MPU_G * lsb_g);
+        put_be16(d + 8 + 2 * i, m->gyro[i] * (180.0 / 3.14159265358979323846) * lsb_dps);
+    }
+    put_be16(d + 6, (m->temp - 36.53) * 340.0);   /* TEMP_OUT = (T - 36.53) x 340 */
+    m->pending = 0;
+}
+
+static uint8_t mpu_read(mpu_t *m)
+{
+    uint8_t v = m->reg[m->ptr & 0x7F];
+    m->ptr = (uint8_t)((m->ptr + 1) & 0x7F);
+    return v;
+}
+
+static void mpu_write(mpu_t *m, uint8_t v)
+{
+    uint8_t r = m->ptr & 0x7F;
+    m->ptr = (uint8_t)((m->ptr + 1) & 0x7F);
+    if (r == MPU_WHO_AM_I || (r >= MPU_ACCEL_XOUT_H && r < MPU_ACCEL_XOUT_H + MPU_DATA_LEN))
+        return;   /* read-only */
+    if (r == MPU_PWR_MGMT_1 && (v & 0x80)) {   /* DEVICE_RESET: every register to its reset value */
+        mpu_reset(m);
+        m->selected = 1;
+        return;
+    }
+    m->reg[r] = v;
+    if (r == MPU_PWR_MGMT_1 && !(v & 0x40))
+        mpu_latch(m);
+}
+
+/* The master's bus events (simavr avr_twi.c messages); the slave answers synchronously on TWI input. */
+static void twi_out(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    fil_t *f = param;
+    mpu_t *m = &f->mpu;
+    avr_twi_msg_irq_t v;
+    v.u.v = value;
+    uint8_t msg = v.u.twi.msg, addr = v.u.twi.addr, data = v.u.twi.data;
+    if (msg & TWI_COND_STOP) {
+        m->selected = 0;
+        mpu_latch(m);
+        return;
+    }
+    if (msg & TWI_COND_START) {
+        m->selected = m->present && (addr >> 1) == MPU_ADDR;
+        if (!m->selected)
+            return;
+        m->reading = addr & 1;
+        m->first = !m->reading;
+        m->transactions++;
+        avr_raise_irq(f->twi_in, avr_twi_irq_msg(TWI_COND_ACK, addr, 1));
+        return;
+    }
+    if (!m->selected)
+        return;
+    if (msg & TWI_COND_WRITE) {
+        if (m->first) {
+            m->ptr = data & 0x7F;
+            m->first = 0;
+        } else {
+            mpu_write(m, data);
+        }
+        avr_raise_irq(f->twi_in, avr_twi_irq_msg(TWI_COND_ACK, addr, 1));
+    } else if (msg & TWI_COND_READ) {
+        m->bytes_read++;
+        avr_raise_irq(f->twi_in, avr_twi_irq_msg(TWI_COND_READ, addr, mpu_read(m)));
+    }
+}
+
+/* One sample (accel m/s^2 specific force, gyro rad/s, both in the sensor's axes; temp deg C): into the
+ * data registers at once, or when the current transaction ends (a burst read is never torn). */
+void fil_imu_sample(fil_t *f, const double accel[3], const double gyro[3], double temp)
+{
+    mpu_t *m = &f->mpu;
+    memcpy(m->accel, accel, sizeof m->accel);
+    memcpy(m->gyro, gyro, sizeof m->gyro);
+    m->temp = temp;
+    m->pending = 1;
+    if (!m->selected)
+        mpu_latch(m);
+}
+
+/* The IMU on the bus or not (absent: every address NACKed); its register file (host view). */
+void fil_imu_present(fil_t *f, int present) { f->mpu.present = present; }
+uint8_t fil_imu_reg(const fil_t *f, uint8_t reg) { return f->mpu.reg[reg & 0x7F]; }
+uint64_t fil_imu_transactions(const fil_t *f) { return f->mpu.transactions; }
+uint64_t fil_imu_bytes_read(const fil_t *f) { return f->mpu.bytes_read; }
+
 static void logger(struct avr_t *a, const int level, const char *fmt, va_list ap)
 {
     (void)a;
@@ -125,6 +268,9 @@ static void no_sleep(struct avr_t *a, avr_cycle_count_t how_long)
 
 static void clear_host_side(fil_t *f)
 {
+    mpu_reset(&f->mpu);   /* the IMU shares the robot's supply: it powers on with the chip */
+    f->mpu.pending = 0;
+    f->mpu.transactions = f->mpu.bytes_read = 0;
     f->in_head = f->in_len = f->out_len = f->out_lost = 0;
     f->xon = 0;
     for (int i = 0; i < PINS; i++) {
@@ -137,6 +283,8 @@ static void clear_host_side(fil_t *f)
         f->recent_n[i] = 0;
     }
 }
+
+void fil_close(fil_t *f);
 
 fil_t *fil_open(const char *elf, char *err, size_t errlen)
 {
@@ -182,6 +330,15 @@ fil_t *fil_open(const char *elf, char *err, size_t errlen)
         f->pin[i].pin = i;
         avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), i), pin_change, &f->pin[i]);
     }
+    f->twi_in = avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT);
+    avr_irq_t *twi_output = avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT);
+    if (!f->twi_in || !twi_output) {
+        fil_close(f);
+        snprintf(err, errlen, "simavr's atmega328p has no TWI");
+        return NULL;
+    }
+    avr_irq_register_notify(twi_output, twi_out, f);
+    f->mpu.present = 1;
     clear_host_side(f);
     f->state = cpu_Running;
     return f;

@@ -51,4 +51,5 @@ uint16_t ws_hal_stack_free(void) { return 0xFFFF; }
 uint16_t ws_hal_late_edges(void) { return 0; }
 uint16_t ws_hal_rx_overruns(void) { return 0; }
 uint8_t ws_hal_reset_cause(void) { return host_reset_cause; }
+uint16_t ws_hal_imu_errors(void) { return 0; }
 #endif

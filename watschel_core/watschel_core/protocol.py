@@ -14,7 +14,7 @@ import numpy as np
 
 SYNC0, SYNC1 = 0xA5, 0x5A
 BAUD = 115200             # 8N1 (the 16 MHz chip: UBRR 16 with U2X, 117647 baud, +2.1 %)
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 4      # 4: the IMU (PLAY flags, STATUS roll/rate/correction, IMU); after calfw's 3
 HEADER_LEN = 6            # SYNC0 SYNC1 VER TYPE TAG LEN
 CRC_LEN = 2
 FRAME_OVERHEAD = HEADER_LEN + CRC_LEN
@@ -24,9 +24,11 @@ MAX_CHUNK = 8
 MAX_PAYLOAD = UPLOAD_HEADER_LEN + MAX_CHUNK * KEYFRAME_WIRE_LEN
 RX_TIMEOUT_MS = 20
 PLAY_LEN = 4              # seq_id u16, repeat u16
+PLAY_FLAGS_LEN = 5        # ... flags u8 (PLAY_*): protocol 4
 SAVE_LEN = 3              # flags u8, repeat u16
 INFO_LEN = 30
-STATUS_LEN = 51
+STATUS_LEN = 60
+IMU_LEN = 19              # flags u8, samples u16, errors u16, the 14 data bytes as read (0x3B-0x48)
 NAK_LEN = 5               # request u8, code u8, detail u16, extra u8
 ACK_UPLOAD_LEN = 6        # request u8, seq_id u16, received u16, committed u8
 ACK_PLAY_LEN = 9          # request u8, start_frame u32, duration_ms u32
@@ -42,12 +44,17 @@ FLAG_STAGING = 0x02
 FLAG_EEPROM = 0x04
 FLAG_AUTOPLAY = 0x08
 FLAG_BOOTED_EEPROM = 0x10
+PLAY_ADAPT = 0x01         # the gyro-adaptive keyframe clock (docs/adapt.md); off: the open loop
 SAVE_AUTOPLAY = 0x01
 SAVE_ERASE = 0x02
 RESET_POWER_ON = 0x01     # STATUS reset_cause: the chip's reset flags at boot
 RESET_EXTERNAL = 0x02     # reset pin: opening the USB port (DTR), the button
 RESET_BROWN_OUT = 0x04    # the supply dipped (four servos starting at once)
 RESET_WATCHDOG = 0x08
+IMU_FOUND = 0x01          # STATUS imu flags: WHO_AM_I read 0x68, set-up ACKed
+IMU_CALIBRATED = 0x02     # the rest calibration is done: roll and rate valid
+IMU_ADAPTING = 0x04       # the playback runs with the adaptive clock
+IMU_PAUSED = 0x08         # ... stopped now by the fall guard
 RESET_NAMES = {RESET_POWER_ON: "power-on", RESET_EXTERNAL: "reset pin", RESET_BROWN_OUT: "brown-out",
                RESET_WATCHDOG: "watchdog"}
 
@@ -59,10 +66,12 @@ class Msg(IntEnum):
     STOP = 0x04
     STATUS = 0x05
     SAVE = 0x06
+    IMU = 0x0C
     ACK = 0x80
     INFO = 0x81
     NAK = 0x82
     STATUS_REPLY = 0x85
+    IMU_REPLY = 0x8C
 
 
 class Err(IntEnum):
@@ -80,6 +89,7 @@ class Err(IntEnum):
     SEQ_CRC = 11
     EEPROM = 12
     BAD_ARGUMENT = 13
+    NO_IMU = 17
 
 
 ERROR_TEXT = {
@@ -98,6 +108,7 @@ ERROR_TEXT = {
     Err.SEQ_CRC: "whole-sequence CRC mismatch: the upload was discarded",
     Err.EEPROM: "EEPROM write did not read back",
     Err.BAD_ARGUMENT: "invalid argument",
+    Err.NO_IMU: "PLAY with the adaptive clock but no calibrated IMU (detail: the IMU flags)",
 }
 
 
@@ -215,13 +226,18 @@ class Status:
     rx_overruns: int         # bytes lost to a full receive buffer
     tx_dropped: int          # replies dropped: the transmit buffer was full (requests sent without waiting)
     reset_cause: int         # RESET_* flags: why the chip last started
+    roll: float = 0.0        # rad, the hip bar's roll relative to standing (protocol 4; 1e-4 rad on the wire)
+    roll_rate: float = 0.0   # rad/s (1e-3 rad/s on the wire)
+    correction_ms: int = 0   # adaptive clock minus frame time since PLAY, ms (<= 0)
+    imu_flags: int = 0       # IMU_* bits
 
     @classmethod
     def decode(cls, p: bytes) -> "Status":
         if len(p) != STATUS_LEN:
             raise ValueError(f"STATUS payload must be {STATUS_LEN} bytes, got {len(p)}")
-        v = struct.unpack("<4B5H2I4H10HB", p)
-        return cls(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], tuple(v[11:15]), *v[15:26])
+        v = struct.unpack("<4B5H2I4H10HBhhiB", p)
+        return cls(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], tuple(v[11:15]), *v[15:26],
+                   v[26] * 1e-4, v[27] * 1e-3, v[28], v[29])
 
     @property
     def reset_text(self) -> str:
@@ -235,6 +251,26 @@ class Status:
     @property
     def has_sequence(self) -> bool:
         return bool(self.flags & FLAG_SEQUENCE)
+
+
+@dataclass(frozen=True)
+class ImuReply:
+    flags: int               # IMU_* bits
+    samples: int             # samples read since boot (saturates)
+    errors: int              # failed bus transactions
+    registers: bytes         # the last sample as read: 0x3B-0x48 (accel x y z, temp, gyro x y z, big-endian)
+
+    @classmethod
+    def decode(cls, p: bytes) -> "ImuReply":
+        if len(p) != IMU_LEN:
+            raise ValueError(f"IMU payload must be {IMU_LEN} bytes, got {len(p)}")
+        f, n, e = struct.unpack_from("<BHH", p)
+        return cls(f, n, e, bytes(p[5:]))
+
+    @property
+    def values(self) -> tuple:
+        """The seven register values (accel x y z, temp, gyro x y z), signed."""
+        return struct.unpack(">7h", self.registers)
 
 
 @dataclass(frozen=True)
@@ -292,10 +328,12 @@ def upload_payloads(seq_id: int, times_ms, pulses, chunk: int = MAX_CHUNK) -> li
     return out
 
 
-def encode_play(seq_id: int, repeat: int = 1) -> bytes:
+def encode_play(seq_id: int, repeat: int = 1, adapt: bool = False) -> bytes:
+    """PLAY's payload; adapt: the gyro-adaptive clock (protocol 4's flags byte, sent only when set, so an
+    open-loop PLAY is the same 4 bytes as before)."""
     if not 0 <= repeat <= 0xFFFF:
         raise ValueError(f"repeat must be 0 (forever) .. 65535, got {repeat}")
-    return struct.pack("<HH", seq_id, repeat)
+    return struct.pack("<HH", seq_id, repeat) + (bytes([PLAY_ADAPT]) if adapt else b"")
 
 
 def encode_save(autoplay: bool = False, repeat: int = 0, erase: bool = False) -> bytes:

@@ -79,6 +79,7 @@ def firmware_files(elf=None, lib=None) -> tuple[Path, Path]:
 _U8P = ctypes.POINTER(ctypes.c_uint8)
 _U32P = ctypes.POINTER(ctypes.c_uint32)
 _U64P = ctypes.POINTER(ctypes.c_uint64)
+_F64P = ctypes.POINTER(ctypes.c_double)
 _SIGNATURES = {
     "fil_open": (ctypes.c_void_p, [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_size_t]),
     "fil_close": (None, [ctypes.c_void_p]),
@@ -94,6 +95,11 @@ _SIGNATURES = {
     "fil_latest": (None, [ctypes.c_void_p, _U32P, _U64P, _U64P]),
     "fil_pulses": (ctypes.c_size_t, [ctypes.c_void_p, ctypes.c_int, _U64P, _U32P, ctypes.c_size_t]),
     "fil_pulses_lost": (ctypes.c_uint64, [ctypes.c_void_p, ctypes.c_int]),
+    "fil_imu_sample": (None, [ctypes.c_void_p, _F64P, _F64P, ctypes.c_double]),
+    "fil_imu_present": (None, [ctypes.c_void_p, ctypes.c_int]),
+    "fil_imu_reg": (ctypes.c_uint8, [ctypes.c_void_p, ctypes.c_uint8]),
+    "fil_imu_transactions": (ctypes.c_uint64, [ctypes.c_void_p]),
+    "fil_imu_bytes_read": (ctypes.c_uint64, [ctypes.c_void_p]),
 }
 _libs: dict = {}
 
@@ -122,6 +128,8 @@ class Chip:
         self._w = np.zeros(PINS, np.uint32)
         self._wp = self._w.ctypes.data_as(_U32P)
         self._buf = (ctypes.c_uint8 * 4096)()
+        self._imu_a, self._imu_g = np.zeros(3), np.zeros(3)
+        self._imu_ap, self._imu_gp = self._imu_a.ctypes.data_as(_F64P), self._imu_g.ctypes.data_as(_F64P)
 
     def close(self) -> None:
         if getattr(self, "_h", None):
@@ -175,6 +183,31 @@ class Chip:
         if not self._ok(self._lib.fil_run_until_rise(self._h, pin, count, max_cycle)):
             return None
         return int(self._lib.fil_rise_cycle(self._h, pin))
+
+    # ------------------------------------------------------------------ the MPU-6050 on TWI (fil.c)
+    def imu_sample(self, accel, gyro, temp: float = 25.0) -> None:
+        """One IMU sample into the MPU-6050's data registers (converted by its full-scale bits): accel the
+        specific force (m/s^2, sensor axes: +g up at rest), gyro (rad/s), temp (deg C). A burst read in
+        progress keeps the sample it started with."""
+        a, g = self._imu_a, self._imu_g
+        a[:], g[:] = accel, gyro
+        self._lib.fil_imu_sample(self._h, self._imu_ap, self._imu_gp, float(temp))
+
+    def imu_present(self, present: bool) -> None:
+        """The MPU-6050 on the bus (default) or not (every address NACKed)."""
+        self._lib.fil_imu_present(self._h, int(bool(present)))
+
+    def imu_register(self, reg: int) -> int:
+        return int(self._lib.fil_imu_reg(self._h, reg))
+
+    @property
+    def imu_transactions(self) -> int:
+        """Transactions addressed to the MPU-6050 since power-on."""
+        return int(self._lib.fil_imu_transactions(self._h))
+
+    @property
+    def imu_bytes_read(self) -> int:
+        return int(self._lib.fil_imu_bytes_read(self._h))
 
     def latest(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(width cycles, rise cycle, pulses completed), each (4,), of the latest completed pulse per pin."""

@@ -1,0 +1,64 @@
+/* The IMU's roll estimate and the gyro-adaptive keyframe clock (docs/adapt.md, equations A1-A6).
+ * Portable (AVR and host), integer arithmetic only. The MPU-6050 is set to +-500 deg/s and +-2 g and
+ * read every WS_IMU_PERIOD_MS (firmware/avr/twi.c); ws_imu_update takes each sample's 14 raw bytes. */
+#ifndef WS_ADAPT_H
+#define WS_ADAPT_H
+#include <stdint.h>
+
+#define WS_IMU_PERIOD_MS 5        /* 200 Hz */
+#define WS_IMU_RAW_LEN 14         /* 0x3B-0x48 */
+#define WS_IMU_DLPF 3             /* CONFIG DLPF_CFG 3: 44 Hz accel, 42 Hz gyro bandwidth */
+#define WS_IMU_FS_SEL 1           /* +-500 deg/s: 65.5 LSB per deg/s */
+#define WS_IMU_AFS_SEL 0          /* +-2 g: 16384 LSB per g */
+#define WS_IMU_CAL_SHIFT 7        /* 2^7 = 128 samples (0.64 s) at rest: gyro bias and the standing roll */
+#define WS_IMU_TAU_SHIFT 7        /* complementary filter: 1/128 of the accel roll per sample, tau 0.64 s (A3) */
+/* (A2) one gyro LSB over one sample period in urad: 5 ms / 65.5 LSB per deg/s = 1.332312 urad, as
+ * raw * 21829 >> 14 (1.332336, 18 ppm high). */
+#define WS_IMU_GYRO_NUM 21829L
+#define WS_IMU_GYRO_SHIFT 14
+/* one gyro LSB in rad/s x 1e-3 x 2^16: 266.4624 urad/s -> 17.463 */
+#define WS_IMU_RATE_Q16 17463L
+
+/* The adaptive law's parameters (A4-A6), docs/adapt.md. */
+#define WS_ADAPT_PAUSE_URAD 200000L   /* |roll| above 0.20 rad: the keyframe clock stops (A5) */
+#define WS_ADAPT_RESUME_URAD 120000L  /* ... and runs again below 0.12 rad */
+#define WS_ADAPT_K_URAD2 400000L      /* roll x roll rate (urad x mrad/s / 1000) at which the clock stops (A4) */
+
+/* STATUS imu flags */
+#define WS_IMU_FOUND 0x01         /* WHO_AM_I read 0x68 and the set-up writes were ACKed */
+#define WS_IMU_CALIBRATED 0x02    /* the rest calibration is done: roll and rate are valid */
+#define WS_IMU_ADAPTING 0x04      /* the playback runs with the adaptive clock */
+#define WS_IMU_PAUSED 0x08        /* ... which is stopped now (A5) */
+
+typedef struct {
+    int32_t roll_urad;        /* roll of the hip bar relative to the standing pose, urad (A3);
+                                 during the calibration the sum of the accelerometer rolls */
+    int32_t acc0_urad;        /* the standing pose's accelerometer roll; during it the gyro sum */
+    int16_t rate;             /* roll rate, mrad/s (A2) */
+    int16_t bias;             /* gyro x bias, LSB */
+    uint16_t samples;         /* samples since boot (saturates) */
+    uint8_t n_cal, flags;
+    uint8_t bytes[WS_IMU_RAW_LEN];   /* the last sample as read: 0x3B-0x48, big-endian (the TWI driver
+                                        fills it; ws_imu_update reads it) */
+} ws_imu_t;
+
+typedef struct {
+    uint8_t on;               /* bit 0: this PLAY adapts; bit 1: paused (A5) */
+    int32_t correction_ms;    /* playback clock minus frame time since PLAY (A6): <= 0 */
+} ws_adapt_t;
+#define WS_ADAPT_ON 0x01
+#define WS_ADAPT_PAUSED 0x02
+
+void ws_imu_init(ws_imu_t *m);
+/* The sample in m->bytes: calibration, then (A1-A3). */
+void ws_imu_update(ws_imu_t *m);
+int16_t ws_imu_raw(const ws_imu_t *m, uint8_t i);   /* register value i: accel x y z, temp, gyro x y z */
+int16_t ws_imu_roll(const ws_imu_t *m);       /* 1e-4 rad */
+int16_t ws_imu_rate(const ws_imu_t *m);       /* 1e-3 rad/s */
+/* atan2(y, x) in urad for x > 0 (|result| < pi/2), the polynomial of (A1). */
+int32_t ws_atan2_urad(int32_t y, int32_t x);
+
+void ws_adapt_start(ws_adapt_t *a, uint8_t on);
+/* The playback clock's step for the next frame, ms (nominal WS_FRAME_MS; A4, A5). */
+uint8_t ws_adapt_frame(ws_adapt_t *a, const ws_imu_t *m);
+#endif
