@@ -21,6 +21,8 @@ from watschel_servo_bridge.bridge import (
     to_wire,
 )
 
+STACK_NEVER_USED_MIN = 75   # bytes; 100 before the IMU's 55 B of RAM (two keyframes fewer would restore it)
+
 
 def seq_of(geometry, n, step=0.1, seed=3):
     rng = np.random.default_rng(seed)
@@ -203,7 +205,8 @@ def test_strict_replace_at_max_size(chip, bridge, servos, geometry):
     s = bridge.status()
     assert s.stored_id == id_b and s.stored_keyframes == n and s.playing_id == id_a
     assert bridge.play(id_b, repeat=1).duration_ms == round(b.duration * 1000)
-    assert s.stack_free >= 100, f"only {s.stack_free} bytes of stack never used"
+    # with the IMU (issue 14: >= 200 B left for the stack, 202 B now) the deepest path (123 B) leaves 79 B never used
+    assert s.stack_free >= STACK_NEVER_USED_MIN, f"only {s.stack_free} bytes of stack never used"
 
 
 def test_oversized_and_out_of_limit(chip, bridge, servos, geometry):
@@ -237,7 +240,7 @@ def test_oversized_and_out_of_limit(chip, bridge, servos, geometry):
     assert (n.code, n.detail) == (P.Err.BAD_TIME, 4)
     s = bridge.status()
     assert s.stored_id == good and s.stored_keyframes == 10   # the stored sequence is untouched
-    assert s.stack_free >= 100, f"only {s.stack_free} bytes of stack never used"
+    assert s.stack_free >= STACK_NEVER_USED_MIN, f"only {s.stack_free} bytes of stack never used"
     assert_nothing_played(chip, servos)
 
 

@@ -82,11 +82,14 @@ def test_upload_payloads_chunking():
 
 def test_status_decode():
     fields = [1, P.FLAG_SEQUENCE, 0, 0, 7, 16, 7, 3, 1, 1234, 99, 1500, 1600, 1700, 1200] + list(range(10))
-    p = struct.pack("<4B5H2I4H10HB", *fields, P.RESET_BROWN_OUT | P.RESET_EXTERNAL)
+    p = struct.pack("<4B5H2I4H10HBhhiB", *fields, P.RESET_BROWN_OUT | P.RESET_EXTERNAL, -1234, 567, -40,
+                    P.IMU_FOUND | P.IMU_CALIBRATED | P.IMU_ADAPTING)
     s = P.Status.decode(p)
     assert len(p) == P.STATUS_LEN and s.playing and s.has_sequence and s.pulses == (1500, 1600, 1700, 1200)
     assert (s.rx_frames, s.rx_overruns, s.tx_dropped) == (0, 8, 9) and s.reset_text == "reset pin, brown-out"
-    with pytest.raises(ValueError, match="51 bytes"):
+    assert (s.roll, s.roll_rate, s.correction_ms) == (pytest.approx(-0.1234), pytest.approx(0.567), -40)
+    assert s.imu_flags & P.IMU_ADAPTING and not s.imu_flags & P.IMU_PAUSED   # protocol 4
+    with pytest.raises(ValueError, match="60 bytes"):
         P.Status.decode(p[:-1])
 
 

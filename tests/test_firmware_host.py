@@ -59,9 +59,9 @@ def test_avr_build_fits(geometry):
     ram = re.search(r"ram: (\d+) of 2048 bytes static .* (\d+) left for the stack", out)
     assert flash and ram, out
     assert int(flash.group(1)) < 32768 - 2048          # leaves room for a bootloader
-    # stack headroom: the arena (2 x max_keyframes x 7 B) leaves ~240 B; the deepest path uses ~112 B
+    # stack headroom: the arena (2 x max_keyframes x 7 B) and the IMU leave 202 B; the deepest path uses ~112 B
     # and STATUS must show >= 100 B never used (tests/test_bridge_faults.py measures it on the chip)
-    assert int(ram.group(2)) >= 230
+    assert int(ram.group(2)) >= 200   # issue 14: at least 200 B stay with the IMU (firmware/Makefile STACK_MIN)
     hex_file = FIRMWARE / "build" / "watschel.hex"
     assert hex_file.is_file() and hex_file.read_text().startswith(":")
     # the firmware build itself refuses a capacity below sequence.max_keyframes

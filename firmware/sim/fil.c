@@ -49,7 +49,7 @@ typedef struct {
     uint8_t reg[128];
     uint8_t ptr;                              /* register pointer, auto-incremented */
     int present, selected, first, reading;
-    int pending;                              /* a sample waits for the bus to go idle (consistent burst) */
+    int pending;                              /* a sample was given (the chip samples it continuously) */
     double accel[3], gyro[3], temp;           /* the pending sample: m/s^2, rad/s, deg C */
     uint64_t transactions, bytes_read;
 } mpu_t;
@@ -155,7 +155,8 @@ static void put_be16(uint8_t *p, double v)
     p[1] = (uint8_t)x;
 }
 
-/* The data registers from the pending sample, by the full-scale bits (datasheet 6.1, 6.2, 4.18). */
+/* The data registers from the sample, by the full-scale bits now (datasheet 6.1, 6.2, 4.18): whenever the
+ * bus is idle or a transaction to the chip starts, so a burst read is one consistent sample. */
 static void mpu_latch(mpu_t *m)
 {
     if (!m->pending || (m->reg[MPU_PWR_MGMT_1] & 0x40))   /* asleep: the data registers keep their values */
@@ -168,7 +169,6 @@ static void mpu_latch(mpu_t *m)
         put_be16(d + 8 + 2 * i, m->gyro[i] * (180.0 / 3.14159265358979323846) * lsb_dps);
     }
     put_be16(d + 6, (m->temp - 36.53) * 340.0);   /* TEMP_OUT = (T - 36.53) x 340 */
-    m->pending = 0;
 }
 
 static uint8_t mpu_read(mpu_t *m)
@@ -214,6 +214,8 @@ static void twi_out(struct avr_irq_t *irq, uint32_t value, void *param)
             return;
         m->reading = addr & 1;
         m->first = !m->reading;
+        if (!m->reading)
+            mpu_latch(m);   /* the sample as the full scales are now; a repeated START keeps it */
         m->transactions++;
         avr_raise_irq(f->twi_in, avr_twi_irq_msg(TWI_COND_ACK, addr, 1));
         return;

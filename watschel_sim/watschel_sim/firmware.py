@@ -251,6 +251,7 @@ class Lockstep:
         self.frame_steps = self.frame_cycles // self.cycles_per_step
         self.chip = Chip(elf, lib)
         self.hooks: list = []
+        self.on_power_on: list = []      # callables hook(lockstep) right after the chip powers on (the IMU at rest)
         self.handover = "frame"
         self.decoder = P.FrameDecoder()
         self.power_on()
@@ -260,6 +261,8 @@ class Lockstep:
         """Start the chip again (RAM lost: nothing stored, home pose); with `hold` (4,) µs, it then holds
         those pulses (a one-keyframe sequence played at once). The chip alone: no physics time passes."""
         self.chip.power_on()
+        for hook in self.on_power_on:
+            hook(self)
         self.decoder = P.FrameDecoder()
         self._queue: deque = deque()     # (msg type, payload, on_reply) not yet sent
         self._inflight = None            # (tag, msg type, on_reply, frame bytes) sent, reply not yet seen
@@ -271,10 +274,42 @@ class Lockstep:
         self.play_frame = None           # frame (since boot) at which the last PLAY starts
         self.last_play = None            # its ACK: (start frame, duration ms)
         self.latest_us = np.zeros(PINS)  # latest completed pulse per servo, µs
+        self.last_status = self.last_imu = None   # replies to ask()
         self._rises = [[] for _ in range(PINS)]
         self._widths = [[] for _ in range(PINS)]
         if hold is not None:
             self.hold(hold)
+
+    def warm_up(self, seconds: float) -> None:
+        """Before begin(): the chip runs alone for `seconds` (no physics time passes), e.g. while the
+        firmware calibrates its IMU on the robot standing still."""
+        if self.origin is not None:
+            raise RuntimeError("warm_up() runs the chip without the physics: only before begin()")
+        self.chip.run_to(self.chip.cycle + int(round(seconds * F_CPU)))
+        self._receive()
+
+    def status(self) -> P.Status:
+        """STATUS of the chip, asked now; the chip runs until it answers (alone before begin(), else the
+        physics must step: then use request())."""
+        out = []
+        self.request(P.Msg.STATUS, b"", lambda f: out.append(P.Status.decode(f.payload)))
+        self.settle()
+        return out[0]
+
+    def imu(self) -> P.ImuReply:
+        """The firmware's IMU request (its last sample as read over TWI), before begin()."""
+        out = []
+        self.request(P.Msg.IMU, b"", lambda f: out.append(P.ImuReply.decode(f.payload)))
+        self.settle()
+        return out[0]
+
+    def ask(self) -> None:
+        """Queue STATUS and IMU; their replies land in last_status and last_imu (during the steps, or at once
+        before begin())."""
+        self.request(P.Msg.STATUS, b"", lambda f: setattr(self, "last_status", P.Status.decode(f.payload)))
+        self.request(P.Msg.IMU, b"", lambda f: setattr(self, "last_imu", P.ImuReply.decode(f.payload)))
+        if self.origin is None:
+            self.settle()
 
     def begin(self) -> None:
         """Fix sim t = 0: the chip runs alone to the start of the last PLAY's first frame (or the next
@@ -370,19 +405,19 @@ class Lockstep:
             self.chip.run_to(self.chip.cycle + 1600)   # 0.1 ms
             self._receive()
 
-    def play(self, seq, repeat: int = 1) -> int:
+    def play(self, seq, repeat: int = 1, adapt: bool = False) -> int:
         """UPLOAD `seq` (its wire keyframes, F1) and PLAY it: the bridge's frames. Returns the sequence id.
 
         Before begin() the chip takes them at once (settle); afterwards they go out during the steps,
         and the playback starts at the frame the PLAY's ACK names (last_play)."""
         t, p = wire_keyframes(seq, self.calibration)   # (F1), the bridge's to_wire
-        return self._play_wire(t, p, repeat)
+        return self._play_wire(t, p, repeat, adapt)
 
     def hold(self, pulses) -> int:
         """Hold pulses (4,) µs from the next PLAY frame on: a one-keyframe sequence at t = 0 (F6)."""
         return self._play_wire(np.zeros(1, np.int64), np.asarray(pulses, dtype=np.int64).reshape(1, PINS))
 
-    def _play_wire(self, times_ms, pulses, repeat: int = 1) -> int:
+    def _play_wire(self, times_ms, pulses, repeat: int = 1, adapt: bool = False) -> int:
         seq_id = self._next_id
         self._next_id = self._next_id % 0xFFFF + 1
         for payload in P.upload_payloads(seq_id, times_ms, pulses, P.MAX_CHUNK):
@@ -392,7 +427,7 @@ class Lockstep:
             start, duration = np.frombuffer(f.payload[1:9], dtype="<u4")
             self.play_frame, self.last_play = int(start), (int(start), int(duration))
 
-        self.request(P.Msg.PLAY, P.encode_play(seq_id, repeat), played)
+        self.request(P.Msg.PLAY, P.encode_play(seq_id, repeat, adapt), played)
         if self.origin is None:
             self.settle()
         return seq_id
@@ -415,6 +450,15 @@ class Lockstep:
         for pin, (r, w) in enumerate(self.chip.pulses()):
             self._rises[pin].append(r)
             self._widths[pin].append(w)
+
+    def edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every pulse measured since power-on: per pin (rise cycles, widths in cycles), both (F, 4) int64 over
+        the frames all four pins completed (the edge log)."""
+        self.drain()
+        r = [np.concatenate(x).astype(np.int64) for x in self._rises]
+        w = [np.concatenate(x).astype(np.int64) for x in self._widths]
+        n = min(len(x) for x in r)
+        return np.stack([x[:n] for x in r], axis=1), np.stack([x[:n] for x in w], axis=1)
 
     def frame_pulses(self) -> tuple[np.ndarray, np.ndarray]:
         """The pulses measured since power-on, per playback frame: (frames (F,) int64, 0 at sim t = 0,

@@ -42,6 +42,7 @@ from watschel_core.names import LEG_NAMES
 
 from .description import load_feet
 from .firmware import Lockstep
+from .imu import Imu, add_imu_sensors
 from .model import (
     ServoModel,
     TwinConfig,
@@ -61,6 +62,7 @@ STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 TARGETS = ("frames", "continuous", "firmware")   # servo targets: the firmware's frames (Python), sample(t),
                                                 # or the emulated chip's pins (firmware in the loop)
 FLOOR_GEOM = "floor"                 # the scene's floor plane (urdf/scene.xml)
+IMU_WARM_UP_S = 0.7                  # s the chip runs alone after power-on: the IMU's 0.64 s rest calibration
 CLEARANCE_CUTOFF = 0.2               # m, geomdist sensors report at most this (the robot is 0.135 m tall)
 _INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 
@@ -203,7 +205,7 @@ class Twin:
 
     def __init__(self, foot: str | None = None, config: TwinConfig | None = None,
                  geometry: Geometry | None = None, spec: mujoco.MjSpec | None = None, *, targets: str = "frames",
-                 servo: ServoModel | None = None, calibration: ServoCalibration | None = None):
+                 servo: ServoModel | None = None, calibration: ServoCalibration | None = None, imu_seed: int = 0):
         if targets not in TARGETS:
             raise ValueError(f"targets must be one of {list(TARGETS)}, got {targets!r}")
         self.target_source = targets
@@ -217,6 +219,7 @@ class Twin:
                 apply_config(spec, config, self.geometry)
         self.spec = spec
         self._clearance = add_clearance_sensors(spec)   # Run.clearance, recorded by the rollout itself
+        has_imu = add_imu_sensors(spec)                 # the MPU-6050 on the hip bar (watschel_sim.imu)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.joint_names = list(self.geometry.joint_names)
@@ -234,6 +237,11 @@ class Twin:
         self.firmware = None
         if targets == "firmware":
             self.firmware = Lockstep(self.calibration, m.opt.timestep)
+        self.imu = Imu(m, seed=imu_seed) if has_imu else None
+        self.gyro_adapt = False   # firmware: PLAY with the gyro-adaptive clock (docs/adapt.md)
+        if self.firmware is not None and self.imu is not None:
+            self.firmware.hooks.append(lambda lock: self.imu.feed(lock.chip, self.data))
+            self.firmware.on_power_on.append(lambda lock: lock.chip.imu_sample(*self.imu.rest_sample(self.data)))
         self._seq = None
         self._seq_t0 = 0.0
         self.reset()
@@ -284,10 +292,14 @@ class Twin:
         self._ctrl = q.copy()                # the set point: where the servo stands
         self.data.ctrl[self._act] = q
         self._seq = None
+        mujoco.mj_forward(self.model, self.data)
+        if self.imu is not None:
+            self.imu.reseed(self.imu.seed)   # every episode the same biases and noise
         if self.firmware is not None:   # power-on, then the chip holds the pose (before t = 0)
             self.firmware.power_on(hold=p)
+            if self.imu is not None:    # standing still while the firmware calibrates its IMU
+                self.firmware.warm_up(IMU_WARM_UP_S)
             self._late = deque()
-        mujoco.mj_forward(self.model, self.data)
 
     def joint_positions(self) -> np.ndarray:
         return self.data.qpos[self._qadr].copy()
@@ -339,7 +351,7 @@ class Twin:
         held = self._sent.copy() if start is None else self.pulses_of_pose(start)
         cal = self.calibration
         if self.firmware is not None:
-            self.firmware.play(seq)
+            self.firmware.play(seq, adapt=self.gyro_adapt)
             self._seq, self._seq_t0 = seq, self.time
             return
         if self.target_source == "frames":
