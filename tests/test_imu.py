@@ -15,7 +15,7 @@ from conftest_firmware import FIRMWARE, toolchain_missing
 from watschel_core import protocol as P
 from watschel_core.frames import FramePlayback
 from watschel_sim.firmware import F_CPU, FirmwareError, Lockstep
-from watschel_sim.imu import ACCEL_SENSOR, G, GYRO_SENSOR, Imu
+from watschel_sim.imu import ACCEL_SENSOR, GYRO_SENSOR, G
 from watschel_sim.twin import Twin
 from watschel_sim.walk import EPISODE_S, walk
 

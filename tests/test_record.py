@@ -27,7 +27,8 @@ from watschel_sim.description import load_feet
 TYPES = {"/keyframe_sequence": "trajectory_msgs/msg/JointTrajectory",
          "/task_keyframe_sequence": "trajectory_msgs/msg/JointTrajectory",
          "/joint_states": "sensor_msgs/msg/JointState", "/gcom": "geometry_msgs/msg/PointStamped",
-         "/base_pose": "geometry_msgs/msg/PoseStamped", "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
+         "/base_pose": "geometry_msgs/msg/PoseStamped", "/imu": "sensor_msgs/msg/Imu",
+         "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
 
 
 def read_both(bag: Path):
@@ -96,7 +97,7 @@ def test_twin_node_records_a_bag_both_readers_agree_and_replay_walks_the_same(st
     counts = {t: len(v[1]) for t, v in a.items()}
     assert counts["/keyframe_sequence"] == counts["/task_keyframe_sequence"] == counts["/diagnostics"] == 1
     wall = (gait_seq.duration + 1.5) / 4.0                  # at least this long, at 100 Hz
-    assert min(counts[t] for t in ("/joint_states", "/gcom", "/base_pose")) > 100 * wall * 0.8, counts
+    assert min(counts[t] for t in ("/joint_states", "/gcom", "/base_pose", "/imu")) > 100 * wall * 0.8, counts
     msgs = read_messages(str(bag), {"/keyframe_sequence"})
     back = KeyframeSequence.from_msg(msgs[0][3])         # the rosbags message, duck-typed
     np.testing.assert_allclose(back.times, gait_seq.times)

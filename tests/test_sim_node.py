@@ -11,7 +11,7 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
@@ -38,6 +38,8 @@ def test_twin_node_plays_sequence_and_joint_states_follow_sample(start_node, ros
     node.create_subscription(Clock, "/clock", clocks.append, 100)
     node.create_subscription(PointStamped, "gcom", gcoms.append, 100)
     node.create_subscription(PoseStamped, "base_pose", bases.append, 100)
+    imus = []
+    node.create_subscription(Imu, "imu", imus.append, 100)
     pub = node.create_publisher(JointTrajectory, TOPIC, sequence_qos())
     proc = start_node("watschel_sim.twin_node", {"rate": 1.0})
     assert proc.wait_for_output("twin_node ready", 30), proc.output()
@@ -70,6 +72,16 @@ def test_twin_node_plays_sequence_and_joint_states_follow_sample(start_node, ros
     assert clocks and gcoms and bases
     assert abs(gcoms[-1].point.z) == 0.0 and abs(gcoms[-1].point.y) < 0.03
     assert 0.05 < bases[-1].pose.position.z < 0.12
+    # the IMU (issue 14): standing still at the end, 1 g up plus the model's bias and noise, no orientation
+    from watschel_sim.imu import ImuNoise
+    noise = ImuNoise()
+    last = imus[-1]
+    assert last.header.frame_id == "base_link" and last.orientation_covariance[0] == -1.0
+    assert abs(last.linear_acceleration.z - 9.80665) < noise.accel_bias_3sigma[2] + 5 * noise.accel_sigma + 0.05
+    assert np.linalg.norm([last.angular_velocity.x, last.angular_velocity.y, last.angular_velocity.z]) < 0.6
+    assert last.angular_velocity_covariance[0] == pytest.approx(noise.gyro_sigma ** 2)
+    assert last.linear_acceleration_covariance[8] == pytest.approx(noise.accel_sigma ** 2)
+    assert _t(last) > t0 + seq.duration
     assert proc.proc.poll() is None
     assert proc.stop() == 0
 

@@ -9,6 +9,10 @@ Publishes   joint_states (sensor_msgs/JointState: every hinge joint, mimic ones 
             the four servos), /clock (rosgraph_msgs/Clock, sim time), gcom (geometry_msgs/PointStamped,
             ground projection of the CoM, z = 0), base_pose (geometry_msgs/PoseStamped, hip centre),
             all stamped with sim time in frame `frame_id`.
+            imu (sensor_msgs/Imu, frame_id base_link: the MPU-6050 at the hip bar's centre, its axes the
+            bar's; watschel_sim.imu's model with the datasheet's noise and bias; angular velocity and
+            linear acceleration with their noise covariances, no orientation: orientation_covariance[0]
+            = -1, REP 145), one sample per publish.
             walk_report (std_msgs/String, transient_local: the summary.json of the last walk, when
             report_dir is set).
 Parameters  (PARAMETERS below, watschel_core.ros.declare_checked/guard_parameters: integers are
@@ -41,7 +45,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
@@ -100,7 +104,8 @@ PARAMETERS = {
     "record": ("", _folder, False),
 }
 RECORDED = {TOPIC: JointTrajectory, TASK_TOPIC: JointTrajectory, "joint_states": JointState, "gcom": PointStamped,
-            "base_pose": PoseStamped, "/diagnostics": DiagnosticArray}
+            "base_pose": PoseStamped, "imu": Imu, "/diagnostics": DiagnosticArray}
+IMU_FRAME = "base_link"   # the sensor sits at the hip bar's centre, the origin of base_link (watschel_sim.imu)
 
 
 def stamp(t: float) -> Time:
@@ -155,6 +160,8 @@ class TwinNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.pub_gcom = self.create_publisher(PointStamped, "gcom", 10)
         self.pub_base = self.create_publisher(PoseStamped, "base_pose", 10)
+        self.pub_imu = self.create_publisher(Imu, "imu", 10)
+        self._imu_cov = self.twin.imu.covariances()
         self.pub_report = self.create_publisher(String, "walk_report", sequence_qos())
         queue = sequence_qos()
         queue.depth = QUEUE  # every publisher's latched sequence arrives and is logged: none is dropped unseen
@@ -335,6 +342,14 @@ class TwinNode(Node):
         p.pose.orientation.w, p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z = (
             float(v) for v in quat)
         self.pub_base.publish(p)
+        accel, gyro = self.twin.imu.sample(self.twin.data)
+        m = Imu()
+        m.header.stamp, m.header.frame_id = st, IMU_FRAME
+        m.orientation_covariance[0] = -1.0   # no orientation estimate (REP 145)
+        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = (float(v) for v in gyro)
+        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = (float(v) for v in accel)
+        m.angular_velocity_covariance, m.linear_acceleration_covariance = self._imu_cov
+        self.pub_imu.publish(m)
 
     def destroy_node(self):
         if self.viewer is not None:
