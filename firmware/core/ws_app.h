@@ -16,11 +16,16 @@ typedef struct {
     uint16_t tx_crc;                       /* CRC of the reply being queued */
     uint8_t last_error, flags;
     uint8_t moving;                        /* the frame last computed was one of a playback */
+    uint16_t cal_until;                    /* calibration mode: the frame (low 16 bits) it times out at */
+    uint16_t cal_pulse;                    /* ... the raw pulse of the servo being jogged */
+    uint8_t cal_servo;                     /* ... that servo (WS_SERVO_COUNT: none yet) */
 } ws_app_t;
 
+/* The compiled default calibration (gen/ws_config.h); the EEPROM's replaces it when valid. */
 extern const WS_FLASH uint16_t ws_home_pulse[WS_SERVO_COUNT];
 
-/* Home pose for frame 0, then the sequence saved in EEPROM (playing it if its autoplay flag is set). */
+/* The calibration in the EEPROM (else the compiled default), the home pose for frame 0, then the
+ * sequence saved in EEPROM (playing it if its autoplay flag is set). */
 void ws_app_init(ws_app_t *a);
 /* One received byte (and every request it completes); never waits for the transmitter: a reply
  * that does not fit is dropped and counted (STATUS tx_dropped). */

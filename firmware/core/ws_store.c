@@ -1,8 +1,10 @@
 #include "ws_store.h"
 #include "ws_crc.h"
 
-const WS_FLASH uint16_t ws_pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
-const WS_FLASH uint16_t ws_pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
+const WS_FLASH uint16_t ws_default_pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
+const WS_FLASH uint16_t ws_default_pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
+uint16_t ws_pulse_min[WS_SERVO_COUNT] = WS_PULSE_MIN_INIT;
+uint16_t ws_pulse_max[WS_SERVO_COUNT] = WS_PULSE_MAX_INIT;
 
 typedef char ws_assert_offsets_fit[(WS_PULSE_RANGE_MAX <= 1023) ? 1 : -1];   /* 10-bit offsets */
 typedef char ws_assert_four_servos[(WS_SERVO_COUNT == 4) ? 1 : -1];         /* packing below */

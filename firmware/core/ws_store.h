@@ -16,16 +16,24 @@
 #define WS_FLASH
 #endif
 
-/* Hard pulse limits (µs) per servo, from config/servos.yaml. */
-extern const WS_FLASH uint16_t ws_pulse_min[WS_SERVO_COUNT];
-extern const WS_FLASH uint16_t ws_pulse_max[WS_SERVO_COUNT];
+/* Hard pulse limits (µs) per servo in force: the calibration in the EEPROM, else the compiled
+ * default of config/servos.yaml (ws_default_pulse_*); set by ws_app_init() and CAL_STORE. Uploads are
+ * checked against them, every frame is clamped to them, keyframes are packed as offsets from min. */
+extern uint16_t ws_pulse_min[WS_SERVO_COUNT];
+extern uint16_t ws_pulse_max[WS_SERVO_COUNT];
+extern const WS_FLASH uint16_t ws_default_pulse_min[WS_SERVO_COUNT];
+extern const WS_FLASH uint16_t ws_default_pulse_max[WS_SERVO_COUNT];
 
 /* Packed keyframe: dt_ms u16 (time since the previous keyframe; keyframe 0: since t=0), then the
  * four pulses as 10-bit offsets from WS_PULSE_MIN (40 bits). */
 #define WS_KF_BYTES 7
 #define WS_EEPROM_SIZE 1024
 #define WS_EEPROM_HEADER 16
-#define WS_EEPROM_CAPACITY ((WS_EEPROM_SIZE - WS_EEPROM_HEADER) / WS_KF_BYTES)
+/* The calibration record (magic 'W' 'C', format, 0, WS_CAL_RECORD_LEN bytes, CRC-16) at the EEPROM's
+ * end; the saved sequence (header + keyframes) below it. */
+#define WS_CAL_ADDR 944
+#define WS_CAL_EE_LEN (4 + WS_CAL_RECORD_LEN + 2)
+#define WS_EEPROM_CAPACITY ((WS_CAL_ADDR - WS_EEPROM_HEADER) / WS_KF_BYTES)
 /* Keyframes one sequence may hold: sequence.max_keyframes (config/watschel.yaml). The arena holds
  * two of them, the stored one and the upload being staged: strict replacement at every size. */
 #define WS_CAPACITY WS_CONFIG_MAX_KEYFRAMES
@@ -36,6 +44,9 @@ extern const WS_FLASH uint16_t ws_pulse_max[WS_SERVO_COUNT];
 #endif
 #if WS_CAPACITY > WS_EEPROM_CAPACITY
 #error "sequence.max_keyframes in config/watschel.yaml is more than SAVE can put into the EEPROM"
+#endif
+#if WS_CAL_ADDR + WS_CAL_EE_LEN > WS_EEPROM_SIZE
+#error "the calibration record does not fit the EEPROM"
 #endif
 
 typedef struct {

@@ -9,7 +9,8 @@
  * at 115200 baud (11.52 bytes per ms).
  *
  * Oracles: ASan/UBSan; every reply a well-formed frame; no reply byte put without room (nothing
- * ever waits for the transmitter); no pulse past its limits; the stored sequence changes only to a
+ * ever waits for the transmitter); no pulse past its limits (in calibration mode the jogged servo's
+ * within 500-2500 us), no limits in force outside what CAL_STORE takes, no playback while calibrating; the stored sequence changes only to a
  * complete upload whose records match its CRC, and the keyframes being played never change; an ACK
  * that says "committed" only for a stored sequence with the request's id, count and seq_crc; and the
  * frames accepted are exactly those of the reference rule (a frame starts at a SYNC pair, its bytes
@@ -103,9 +104,17 @@ static void frames_until(uint32_t ms, uint32_t *frame)
     for (; *frame * WS_FRAME_MS <= ms; (*frame)++) {
         uint16_t out[WS_SERVO_COUNT];
         ws_app_frame(&app, *frame, out);
-        for (int j = 0; j < WS_SERVO_COUNT; j++)
-            if (out[j] < ws_pulse_min[j] || out[j] > ws_pulse_max[j])
+        uint8_t cal = (app.flags & WS_FLAG_CALIBRATING) ? app.cal_servo : WS_SERVO_COUNT;
+        for (int j = 0; j < WS_SERVO_COUNT; j++) {
+            if (j == cal ? out[j] < WS_CAL_PULSE_LOW || out[j] > WS_CAL_PULSE_HIGH   /* the jogged one */
+                         : out[j] < ws_pulse_min[j] || out[j] > ws_pulse_max[j])
                 abort();
+            if (ws_pulse_min[j] < WS_CAL_PULSE_LOW || ws_pulse_max[j] > WS_CAL_PULSE_HIGH ||
+                ws_pulse_max[j] - ws_pulse_min[j] > WS_CAL_RANGE_MAX)
+                abort();   /* limits in force the firmware would never take */
+        }
+        if (app.player.state == WS_STATE_PLAYING && (app.flags & WS_FLAG_CALIBRATING))
+            abort();   /* playback while calibrating */
     }
 }
 

@@ -9,11 +9,14 @@ ctl: bits 0-4 ms before the byte arrives, 0x80 compute the servo frames of that 
 the main loop poll first, 0x20 on a frame's first CRC byte: the fuzzer recomputes the CRC, so that
 mutations of a seed still reach the request handling (fuzz/fuzz_parser.c).
 """
+import struct
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from watschel_core import protocol as P
 from watschel_core.config import load_geometry, load_servos
+from watschel_servo_bridge.calibration import encode_record
 
 FRAMES = 0x80
 POLL = 0x40
@@ -46,6 +49,23 @@ def upload(seq_id, t, p, tag0=1):
     return [P.encode_frame(P.Msg.UPLOAD, (tag0 + k) % 256, pl) for k, pl in enumerate(P.upload_payloads(seq_id, t, p))]
 
 
+def calibration_frames(tag0: int = 40) -> list[bytes]:
+    """Calibration mode (jogs in and out of 500-2500 us, a PLAY refused), then CAL_STORE of a record with
+    other limits, CAL_READ, a record refused, and the compiled default again."""
+    s, g = load_servos(), load_geometry()
+    other = replace(s, pulse_min=s.pulse_min - 40, pulse_max=s.pulse_max + 40, pulse_a=s.pulse_a + 5)
+    rec = encode_record(other, g)
+    bad = bytearray(rec)
+    bad[2:4] = struct.pack("<H", 2600)   # servo 0 pulse_max
+    msgs = [(P.Msg.CAL_JOG, struct.pack("<BH", 0, 1500)), (P.Msg.CAL_ENTER, b""),
+            (P.Msg.CAL_JOG, struct.pack("<BH", 1, 2500)), (P.Msg.CAL_JOG, struct.pack("<BH", 2, 2501)),
+            (P.Msg.CAL_JOG, struct.pack("<BH", 3, 500)), (P.Msg.PLAY, P.encode_play(7, 1)),
+            (P.Msg.CAL_EXIT, b""), (P.Msg.CAL_STORE, b"\x00" + rec), (P.Msg.HELLO, b""),
+            (P.Msg.CAL_READ, b"\x02"), (P.Msg.CAL_STORE, b"\x00" + bytes(bad)),
+            (P.Msg.CAL_STORE, bytes([P.CAL_STORE_DEFAULT]) + bytes(P.CAL_RECORD_LEN)), (P.Msg.CAL_READ, b"\x05")]
+    return [P.encode_frame(m, (tag0 + k) % 256, pl) for k, (m, pl) in enumerate(msgs)]
+
+
 def seeds() -> dict:
     lo, hi = limits()
     t = [100 + 97 * i for i in range(20)]
@@ -67,6 +87,7 @@ def seeds() -> dict:
         "upload_play": up + [P.encode_frame(P.Msg.PLAY, 9, P.encode_play(7, 2)),
                              P.encode_frame(P.Msg.STATUS, 10), P.encode_frame(P.Msg.STOP, 11)],
         "upload_save": up + [P.encode_frame(P.Msg.SAVE, 12, P.encode_save(True, 1))],
+        "calibrate": up + calibration_frames() + up + [P.encode_frame(P.Msg.PLAY, 70, P.encode_play(7, 1))],
         "bad": [P.encode_frame(0x33, 1), P.encode_frame(P.Msg.PLAY, 2, b"\x01"),
                 P.encode_frame(P.Msg.HELLO, 3, version=9)],
     }
@@ -94,6 +115,11 @@ def corpus() -> dict:
                                                                   P.encode_frame(P.Msg.HELLO, 94)])
         + pairs([cut_upload[:40], P.encode_frame(P.Msg.STATUS, 95)])
         + pairs([a[0][:-1], P.encode_frame(P.Msg.STATUS, 96)]),
+        # issue 13: calibration mode, its timeout (40 ms steps past the 5 s), CAL_STORE with other limits
+        # while a sequence is stored, then the same sequence again (now outside them) and PLAY
+        "cal-jog-timeout-store": pairs(a + calibration_frames()[:5]) + bytes([0x80 | 31, 0]) * 200
+        + pairs([P.encode_frame(P.Msg.CAL_JOG, 60, struct.pack("<BH", 1, 2400))] + calibration_frames()[6:]
+                + a + [play]),
     }
     return out
 

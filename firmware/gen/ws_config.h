@@ -9,6 +9,11 @@
 #define WS_PULSE_MAX_INIT {1650, 2000, 2000, 1450}
 #define WS_PULSE_RANGE_MAX 600
 #define WS_HOME_PULSE_INIT {1650, 1450, 1450, 1450}   /* us, every joint at 0 rad (clipped to the limits) */
+/* The two calibration points per servo (CAL_READ of the default): pulses in us, angles in urad */
+#define WS_CAL_PULSE_A_INIT {1650, 1450, 1450, 1450}
+#define WS_CAL_PULSE_B_INIT {1050, 2000, 2000, 1050}
+#define WS_CAL_ANGLE_A_INIT {0, 0, 0, 0}
+#define WS_CAL_ANGLE_B_INIT {-785398, 785398, -785398, 785398}
 #define WS_FRAME_PERIOD_US 20000
 #define WS_CONFIG_MAX_KEYFRAMES 100   /* sequence.max_keyframes */
 

@@ -587,6 +587,205 @@ static void test_eeprom(void)
     CHECK(request(WS_MSG_SAVE, save, 3, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_ARGUMENT);
 }
 
+/* A calibration record: per servo pulse_min, pulse_max, home, pulse_a, pulse_b, angle_a, angle_b. */
+static void cal_servo(uint8_t *r, uint16_t lo, uint16_t hi, uint16_t home, uint16_t pa, uint16_t pb,
+                      int32_t aa, int32_t ab)
+{
+    wr16(r, lo); wr16(r + 2, hi); wr16(r + 4, home); wr16(r + 6, pa); wr16(r + 8, pb);
+    wr32(r + 10, (uint32_t)aa); wr32(r + 14, (uint32_t)ab);
+}
+
+static void cal_record(uint8_t *pl, uint8_t flags)
+{
+    pl[0] = flags;
+    cal_servo(pl + 1, 1000, 1700, 1700, 1700, 1000, 0, -785398);
+    cal_servo(pl + 19, 1400, 2100, 1400, 1400, 2100, 0, 785398);
+    cal_servo(pl + 37, 1300, 2300, 1300, 1300, 2300, 0, -785398);
+    cal_servo(pl + 55, 900, 1500, 1500, 1500, 900, 0, 785398);
+}
+
+static uint8_t info_source(void)
+{
+    uint8_t rep[64], len;
+    CHECK(request(WS_MSG_HELLO, NULL, 0, rep, &len) == WS_MSG_INFO && len == WS_INFO_LEN);
+    return rep[30];
+}
+
+static uint8_t cal_jog(uint8_t servo, uint16_t pulse, uint8_t *rep)
+{
+    uint8_t pl[3] = {servo, (uint8_t)pulse, (uint8_t)(pulse >> 8)};
+    return request(WS_MSG_CAL_JOG, pl, 3, rep, NULL);
+}
+
+static void test_calibration(void)
+{
+    uint8_t rep[64], len, pl[WS_CAL_STORE_LEN];
+    uint16_t out[4];
+    memset(host_eeprom, 0xFF, sizeof host_eeprom);
+    reset_app();
+    CHECK(info_source() == WS_CAL_DEFAULT && !(app.flags & (WS_FLAG_CAL_EEPROM | WS_FLAG_CAL_CORRUPT)));
+    CHECK(WS_EEPROM_HEADER + WS_EEPROM_CAPACITY * WS_KF_BYTES <= WS_CAL_ADDR);   /* below the record */
+    /* jogging needs calibration mode */
+    CHECK(cal_jog(1, 2400, rep) == WS_MSG_NAK && rep[1] == WS_ERR_NOT_CALIBRATING);
+    make_seq(4, 100, 100);
+    CHECK(upload(3, seq, 4, rep) == WS_MSG_ACK);
+    CHECK(request(WS_MSG_CAL_ENTER, NULL, 0, rep, &len) == WS_MSG_ACK && len == WS_ACK_CAL_LEN);
+    CHECK(rep[0] == WS_MSG_CAL_ENTER && rep[1] == 1 && rd32(rep + 2) == app.computed_for + 1);
+    CHECK(request(WS_MSG_STATUS, NULL, 0, rep, NULL) == WS_MSG_STATUS_REPLY && (rep[1] & WS_FLAG_CALIBRATING));
+    /* one servo at a raw pulse outside its limits, inside 500-2500; the others hold */
+    CHECK(cal_jog(1, 2400, rep) == WS_MSG_ACK && rep[0] == WS_MSG_CAL_JOG && rep[1] == 1);
+    ws_app_frame(&app, 1, out);
+    CHECK(out[1] == 2400 && out[0] == ws_home_pulse[0] && out[2] == ws_home_pulse[2] && out[3] == ws_home_pulse[3]);
+    CHECK(cal_jog(1, 2501, rep) == WS_MSG_NAK && rep[1] == WS_ERR_PULSE_LIMIT && rd16(rep + 2) == 2501 && rep[4] == 1);
+    CHECK(cal_jog(2, 499, rep) == WS_MSG_NAK && rep[1] == WS_ERR_PULSE_LIMIT && rep[4] == 2);
+    CHECK(cal_jog(4, 1500, rep) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_ARGUMENT && rd16(rep + 2) == 4);
+    CHECK(request(WS_MSG_CAL_JOG, pl, 2, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_LENGTH);
+    ws_app_frame(&app, 2, out);
+    CHECK(out[1] == 2400);   /* refused jogs changed nothing */
+    CHECK(cal_jog(0, 500, rep) == WS_MSG_ACK);
+    ws_app_frame(&app, 3, out);
+    CHECK(out[0] == 500 && out[1] == ws_home_pulse[1]);   /* servo 1 back: one servo at a time */
+    /* playback is refused while calibrating */
+    CHECK(play(3, 1, rep) == WS_MSG_NAK && rep[1] == WS_ERR_CALIBRATING);
+    CHECK(app.player.state == WS_STATE_HOLDING);
+    /* leaving: the normal limits again */
+    CHECK(request(WS_MSG_CAL_EXIT, NULL, 0, rep, &len) == WS_MSG_ACK && len == WS_ACK_CAL_LEN && rep[1] == 0);
+    ws_app_frame(&app, 4, out);
+    CHECK(out[0] == ws_home_pulse[0] && out[0] >= ws_pulse_min[0] && !(app.flags & WS_FLAG_CALIBRATING));
+    CHECK(cal_jog(0, 600, rep) == WS_MSG_NAK && rep[1] == WS_ERR_NOT_CALIBRATING);
+    /* the timeout: WS_CAL_TIMEOUT_MS after the last ENTER/JOG */
+    CHECK(request(WS_MSG_CAL_ENTER, NULL, 0, rep, NULL) == WS_MSG_ACK);
+    CHECK(cal_jog(3, 2500, rep) == WS_MSG_ACK);
+    uint32_t until = app.computed_for + 1 + WS_CAL_TIMEOUT_MS / WS_FRAME_MS;
+    for (uint32_t f = app.computed_for + 1; f < until; f++) {
+        ws_app_frame(&app, f, out);
+        if (out[3] != 2500)
+            break;
+    }
+    CHECK(app.computed_for == until - 1 && out[3] == 2500 && (app.flags & WS_FLAG_CALIBRATING));
+    ws_app_frame(&app, until, out);
+    CHECK(out[3] == ws_home_pulse[3] && !(app.flags & WS_FLAG_CALIBRATING));
+    /* a jog renews the timeout; CAL_ENTER while playing is BUSY */
+    CHECK(request(WS_MSG_CAL_ENTER, NULL, 0, rep, NULL) == WS_MSG_ACK && cal_jog(3, 2000, rep) == WS_MSG_ACK);
+    run_frames(app.computed_for + 1, app.computed_for + 200, outbuf);
+    CHECK(cal_jog(3, 2001, rep) == WS_MSG_ACK);
+    run_frames(app.computed_for + 1, app.computed_for + 200, outbuf);
+    CHECK((app.flags & WS_FLAG_CALIBRATING) && outbuf[199][3] == 2001);
+    /* a reset leaves it */
+    reset_app();
+    CHECK(!(app.flags & WS_FLAG_CALIBRATING));
+    ws_app_frame(&app, 1, out);
+    CHECK(out[3] == ws_home_pulse[3]);
+    CHECK(upload(3, seq, 4, rep) == WS_MSG_ACK && play(3, 0, rep) == WS_MSG_ACK);
+    CHECK(request(WS_MSG_CAL_ENTER, NULL, 0, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BUSY);
+    cal_record(pl, 0);
+    CHECK(request(WS_MSG_CAL_STORE, pl, WS_CAL_STORE_LEN, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BUSY);
+    CHECK(request(WS_MSG_STOP, NULL, 0, rep, NULL) == WS_MSG_ACK);
+
+    /* CAL_READ of the compiled default */
+    CHECK(request(WS_MSG_CAL_READ, (const uint8_t *)"\x01", 1, rep, &len) == WS_MSG_CAL_REPLY && len == WS_CAL_REPLY_LEN);
+    CHECK(rep[0] == 1 && rep[1] == WS_CAL_DEFAULT && rd16(rep + 2) == ws_default_pulse_min[1]);
+    CHECK(rd16(rep + 4) == ws_default_pulse_max[1] && rd16(rep + 6) == ws_home_pulse[1]);
+    CHECK(request(WS_MSG_CAL_READ, (const uint8_t *)"\x04", 1, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_ARGUMENT);
+
+    /* records the chip refuses, field by field; the EEPROM is not touched */
+    static const struct { uint8_t at, field; uint16_t v; } bad[] = {
+        {0, WS_CALF_PULSE_MIN, 499}, {2, WS_CALF_PULSE_MAX, 2501}, {2, WS_CALF_PULSE_MAX, 1000},
+        {0, WS_CALF_RANGE, 600}, {4, WS_CALF_HOME, 1701}, {6, WS_CALF_PULSE_A, 2600}, {8, WS_CALF_PULSE_B, 400},
+        {8, WS_CALF_POINTS, 1700},
+    };
+    uint8_t ee_before[WS_CAL_EE_LEN];
+    memcpy(ee_before, host_eeprom + WS_CAL_ADDR, sizeof ee_before);
+    for (unsigned i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        for (uint8_t s = 0; s < 4; s++) {
+            cal_record(pl, 0);
+            if (bad[i].field == WS_CALF_RANGE) {   /* a range of 1024 us */
+                wr16(pl + 1 + 18 * s, 500);
+                wr16(pl + 1 + 18 * s + 2, 1524);
+            } else if (bad[i].field == WS_CALF_PULSE_MAX && bad[i].v == 1000) {   /* max = min */
+                wr16(pl + 1 + 18 * s + 2, rd16(pl + 1 + 18 * s));
+            } else
+                wr16(pl + 1 + 18 * s + bad[i].at, bad[i].v);
+            if (bad[i].field == WS_CALF_HOME && s)
+                wr16(pl + 1 + 18 * s + 4, rd16(pl + 1 + 18 * s + 2) + 1);
+            if (bad[i].field == WS_CALF_POINTS)
+                wr16(pl + 1 + 18 * s + 8, rd16(pl + 1 + 18 * s + 6));
+            CHECK(request(WS_MSG_CAL_STORE, pl, WS_CAL_STORE_LEN, rep, NULL) == WS_MSG_NAK);
+            CHECK(rep[1] == WS_ERR_BAD_CALIBRATION && rd16(rep + 2) == bad[i].field && rep[4] == s);
+        }
+    cal_record(pl, 0);
+    wr32(pl + 1 + 18 * 2 + 14, 0);   /* angle_b = angle_a */
+    CHECK(request(WS_MSG_CAL_STORE, pl, WS_CAL_STORE_LEN, rep, NULL) == WS_MSG_NAK && rd16(rep + 2) == WS_CALF_POINTS);
+    cal_record(pl, 0);
+    wr32(pl + 1 + 18 * 3 + 10, (uint32_t)-3141594);
+    CHECK(request(WS_MSG_CAL_STORE, pl, WS_CAL_STORE_LEN, rep, NULL) == WS_MSG_NAK && rd16(rep + 2) == WS_CALF_ANGLE && rep[4] == 3);
+    cal_record(pl, 2);
+    CHECK(request(WS_MSG_CAL_STORE, pl, WS_CAL_STORE_LEN, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_ARGUMENT);
+    CHECK(!memcmp(ee_before, host_eeprom + WS_CAL_ADDR, sizeof ee_before));
+    CHECK(ws_pulse_min[0] == ws_default_pulse_min[0] && app.store.active.valid);
+
+    /* a valid record: stored, read back, in force at once; the RAM sequence (other limits) dropped */
+    uint8_t save[3] = {1, 1, 0};
+    CHECK(request(WS_MSG_SAVE, save, 3, rep, NULL) == WS_MSG_ACK);   /* saved under the default */
+    cal_record(pl, 0);
+    CHECK(request(WS_MSG_CAL_STORE, pl, WS_CAL_STORE_LEN, rep, &len) == WS_MSG_ACK && len == WS_ACK_CAL_STORE_LEN);
+    CHECK(rep[0] == WS_MSG_CAL_STORE && rep[1] == WS_CAL_EEPROM);
+    CHECK(ws_pulse_min[0] == 1000 && ws_pulse_max[2] == 2300 && ws_pulse_min[3] == 900);
+    CHECK(!app.store.active.valid && !(app.flags & WS_FLAG_EEPROM));
+    CHECK(info_source() == WS_CAL_EEPROM);
+    CHECK(request(WS_MSG_HELLO, NULL, 0, rep, NULL) == WS_MSG_INFO && rd16(rep + 14) == 1000 && rd16(rep + 26) == 2300);
+    CHECK(request(WS_MSG_CAL_READ, (const uint8_t *)"\x02", 1, rep, NULL) == WS_MSG_CAL_REPLY);
+    CHECK(rep[0] == 2 && rep[1] == WS_CAL_EEPROM && !memcmp(rep + 2, pl + 1 + 36, WS_CAL_SERVO_LEN));
+    /* uploads are checked against the new limits, playback clamps to them */
+    kf_t k[2] = {{100, {1000, 2100, 2300, 900}}, {200, {1700, 1400, 1300, 1500}}};
+    CHECK(upload(5, k, 2, rep) == WS_MSG_ACK && play(5, 1, rep) == WS_MSG_ACK);
+    uint32_t f0 = rd32(rep + 1);
+    uint32_t from = app.computed_for + 1;
+    run_frames(from, f0 + 20, outbuf);
+    CHECK(!memcmp(outbuf[f0 + 5 - from], k[0].p, 8));   /* t = 100 ms: keyframe 0, outside the old limits */
+    ws_app_frame(&app, f0 + 21, out);
+    CHECK(out[0] == 1700 && out[1] == 1400 && out[2] == 1300 && out[3] == 1500);
+    k[0].p[2] = 2301;
+    CHECK(upload(6, k, 2, rep) == WS_MSG_NAK && rep[1] == WS_ERR_PULSE_LIMIT && rep[4] == 2);
+    k[0].p[2] = 2300;
+    /* a reset (power cycle): the stored calibration is used, its home pose first; the sequence saved
+     * under the default limits is not read with the new ones */
+    reset_app();
+    CHECK(info_source() == WS_CAL_EEPROM && (app.flags & WS_FLAG_CAL_EEPROM) && !app.store.active.valid);
+    CHECK(ws_pulse_min[0] == 1000 && ws_pulse_max[3] == 1500);
+    ws_app_frame(&app, 1, out);
+    CHECK(out[0] == 1700 && out[1] == 1400 && out[2] == 1300 && out[3] == 1500);
+    CHECK(upload(5, k, 2, rep) == WS_MSG_ACK && request(WS_MSG_SAVE, save, 3, rep, NULL) == WS_MSG_ACK);
+    reset_app();   /* saved under the calibration in force: it plays at boot, at the new pulses */
+    CHECK(app.store.active.valid && app.player.state == WS_STATE_PLAYING);
+    run_frames(1, 12, outbuf);
+    CHECK(outbuf[11][0] == 1700 && outbuf[5][0] == 1000 && outbuf[5][2] == 2300);   /* frame 6: t = 100 ms */
+    /* a corrupt record: the compiled default, and INFO says so */
+    host_eeprom[WS_CAL_ADDR + 20] ^= 0x10;
+    reset_app();
+    CHECK(info_source() == WS_CAL_DEFAULT_CORRUPT && (app.flags & WS_FLAG_CAL_CORRUPT));
+    CHECK(ws_pulse_min[0] == ws_default_pulse_min[0] && ws_pulse_max[3] == ws_default_pulse_max[3]);
+    CHECK(!app.store.active.valid);   /* (the sequence saved under the EEPROM's limits stays unread) */
+    CHECK(request(WS_MSG_CAL_READ, (const uint8_t *)"\x00", 1, rep, NULL) == WS_MSG_CAL_REPLY);
+    CHECK(rep[1] == WS_CAL_DEFAULT_CORRUPT && rd16(rep + 2) == ws_default_pulse_min[0]);
+    host_eeprom[WS_CAL_ADDR + 20] ^= 0x10;
+    host_eeprom[WS_CAL_ADDR + 4 + WS_CAL_RECORD_LEN] ^= 1;   /* the CRC itself */
+    reset_app();
+    CHECK(info_source() == WS_CAL_DEFAULT_CORRUPT);
+    host_eeprom[WS_CAL_ADDR + 4 + WS_CAL_RECORD_LEN] ^= 1;
+    reset_app();
+    CHECK(info_source() == WS_CAL_EEPROM && app.store.active.valid);
+    /* storing a valid one again clears "corrupt"; CAL_STORE_DEFAULT goes back to the compiled default */
+    pl[0] = WS_CAL_STORE_DEFAULT;
+    CHECK(request(WS_MSG_STOP, NULL, 0, rep, NULL) == WS_MSG_ACK);
+    CHECK(request(WS_MSG_CAL_STORE, pl, WS_CAL_STORE_LEN, rep, NULL) == WS_MSG_ACK && rep[1] == WS_CAL_DEFAULT);
+    CHECK(ws_pulse_min[0] == ws_default_pulse_min[0] && !app.store.active.valid);
+    reset_app();
+    CHECK(info_source() == WS_CAL_DEFAULT && ws_pulse_max[2] == ws_default_pulse_max[2]);
+    memset(host_eeprom, 0xFF, sizeof host_eeprom);
+    reset_app();
+}
+
 int main(void)
 {
     test_crc();
@@ -602,6 +801,7 @@ int main(void)
     test_strict_replace_max();
     test_no_false_commit();
     test_eeprom();
+    test_calibration();
     printf("%d checks, %d failures\n", checks, failures);
     return failures != 0;
 }

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Generate firmware/gen/ws_config.h from config/servos.yaml and config/watschel.yaml.
 
-The firmware's pulse limits, home pose, frame period and the keyframe count it must hold come
-from the one configuration, through the same loaders every Python package uses (watschel_ik.config).
+The firmware's default calibration (pulse limits, the two points per servo, home pose), frame period
+and the keyframe count it must hold come from the one configuration (the chip uses a calibration
+stored in its EEPROM instead, `watschel-bridge calibrate`), through the same loaders every Python package uses (watschel_ik.config).
     gen_config.py            write the header
     gen_config.py --check    exit 1 if the header on disk is not what the config gives
 """
@@ -16,24 +17,26 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "watschel_ik"))
 from watschel_core.config import load_geometry, load_servos  # noqa: E402
 from watschel_core.names import JOINT_NAMES  # noqa: E402
+from watschel_servo_bridge.calibration import firmware_problems, home_pulses  # noqa: E402
 
 OUT = ROOT / "firmware" / "gen" / "ws_config.h"
 MIN_KEYFRAMES = 100   # what the firmware must store
-MAX_KEYFRAMES = 144   # what SAVE fits into the EEPROM; the SRAM bound (2 x 7 bytes a keyframe) is
+MAX_KEYFRAMES = 132   # what SAVE fits into the EEPROM below the calibration record; the SRAM bound (2 x 7 bytes a keyframe) is
                       # the build's stack check (Makefile STACK_MIN): 100 today
 
 
 def render(geometry, servos) -> str:
     lo, hi = servos.pulse_min.astype(int), servos.pulse_max.astype(int)
-    home = np.clip(np.rint(servos.to_pulse_float(np.clip(np.zeros(4), geometry.lower, geometry.upper))), lo, hi)
+    home = home_pulses(servos, geometry)   # the pulses at 0 rad, as CAL_STORE's record has them
     period_us = round(servos.frame_period * 1e6)
     if abs(period_us - servos.frame_period * 1e6) > 1e-6 or period_us % 1000 or not 10000 <= period_us <= 30000:
         raise SystemExit(f"{servos.source}: frame_period must be a whole number of ms in [10, 30] ms, "
                          f"got {servos.frame_period}")
-    if np.any(lo < 500) or np.any(hi > 2500):
-        raise SystemExit(f"{servos.source}: pulse limits must lie in [500, 2500] us, got {lo}..{hi}")
+    problems = firmware_problems(servos, geometry)   # what the chip's CAL_STORE checks (docs/protocol.md)
+    if problems:
+        raise SystemExit(f"{servos.source}: " + "; ".join(problems))
     # The firmware holds two sequences of max_keyframes (stored + staged upload, 7 bytes a keyframe)
-    # beside its stack; SAVE puts one into the 1024-byte EEPROM (16-byte header): at most 144.
+    # beside its stack; SAVE puts one into the 1024-byte EEPROM (16-byte header) below the 80 bytes of the calibration record: at most 132.
     if not MIN_KEYFRAMES <= geometry.max_keyframes <= MAX_KEYFRAMES:
         raise SystemExit(f"{geometry.source or 'config/watschel.yaml'}: sequence.max_keyframes must be in "
                          f"[{MIN_KEYFRAMES}, {MAX_KEYFRAMES}] for the ATmega328P firmware (at least "
@@ -54,6 +57,11 @@ def render(geometry, servos) -> str:
         f"#define WS_PULSE_MAX_INIT {arr(hi)}",
         f"#define WS_PULSE_RANGE_MAX {int(max(hi - lo))}",
         f"#define WS_HOME_PULSE_INIT {arr(home)}   /* us, every joint at 0 rad (clipped to the limits) */",
+        "/* The two calibration points per servo (CAL_READ of the default): pulses in us, angles in urad */",
+        f"#define WS_CAL_PULSE_A_INIT {arr(servos.pulse_a)}",
+        f"#define WS_CAL_PULSE_B_INIT {arr(servos.pulse_b)}",
+        f"#define WS_CAL_ANGLE_A_INIT {arr(np.rint(servos.angle_a * 1e6))}",
+        f"#define WS_CAL_ANGLE_B_INIT {arr(np.rint(servos.angle_b * 1e6))}",
         f"#define WS_FRAME_PERIOD_US {period_us}",
         f"#define WS_CONFIG_MAX_KEYFRAMES {geometry.max_keyframes}   /* sequence.max_keyframes */",
         "",

@@ -14,7 +14,7 @@ import numpy as np
 
 SYNC0, SYNC1 = 0xA5, 0x5A
 BAUD = 115200             # 8N1 (the 16 MHz chip: UBRR 16 with U2X, 117647 baud, +2.1 %)
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 HEADER_LEN = 6            # SYNC0 SYNC1 VER TYPE TAG LEN
 CRC_LEN = 2
 FRAME_OVERHEAD = HEADER_LEN + CRC_LEN
@@ -25,13 +25,19 @@ MAX_PAYLOAD = UPLOAD_HEADER_LEN + MAX_CHUNK * KEYFRAME_WIRE_LEN
 RX_TIMEOUT_MS = 20
 PLAY_LEN = 4              # seq_id u16, repeat u16
 SAVE_LEN = 3              # flags u8, repeat u16
-INFO_LEN = 30
+CAL_JOG_LEN = 3           # servo u8, pulse u16
+CAL_STORE_LEN = 73        # flags u8, calibration record
+CAL_READ_LEN = 1          # servo u8
+INFO_LEN = 31
 STATUS_LEN = 51
 NAK_LEN = 5               # request u8, code u8, detail u16, extra u8
 ACK_UPLOAD_LEN = 6        # request u8, seq_id u16, received u16, committed u8
 ACK_PLAY_LEN = 9          # request u8, start_frame u32, duration_ms u32
 ACK_STOP_LEN = 5          # request u8, frame u32
 ACK_SAVE_LEN = 3          # request u8, bytes written u16
+ACK_CAL_LEN = 6           # request u8 (CAL_ENTER/JOG/EXIT), calibrating u8, frame u32 (the first to show it)
+ACK_CAL_STORE_LEN = 2     # request u8, calibration source u8
+CAL_REPLY_LEN = 20        # servo u8, source u8, the servo's record
 SERVO_COUNT = 4
 MAX_DT_MS = 0xFFFF        # the firmware stores keyframe times as u16 ms steps
 
@@ -42,6 +48,39 @@ FLAG_STAGING = 0x02
 FLAG_EEPROM = 0x04
 FLAG_AUTOPLAY = 0x08
 FLAG_BOOTED_EEPROM = 0x10
+FLAG_CALIBRATING = 0x20   # calibration mode is active
+FLAG_CAL_EEPROM = 0x40    # the calibration in force is the EEPROM's
+FLAG_CAL_CORRUPT = 0x80   # the EEPROM's calibration is corrupt: the compiled default is in force
+CAL_DEFAULT = 0           # INFO calibration source
+CAL_EEPROM = 1
+CAL_DEFAULT_CORRUPT = 2
+CAL_SOURCE_NAMES = {CAL_DEFAULT: "default", CAL_EEPROM: "eeprom", CAL_DEFAULT_CORRUPT: "default (eeprom corrupt)"}
+CAL_PULSE_LOW = 500       # µs: the widest hardware range (CAL_JOG, every pulse of a calibration)
+CAL_PULSE_HIGH = 2500
+CAL_RANGE_MAX = 1023      # µs: pulse_max - pulse_min (keyframes are stored as 10-bit offsets)
+CAL_ANGLE_MAX = 3141593   # µrad: |angle_a|, |angle_b| <= pi
+CAL_TIMEOUT_MS = 5000     # calibration mode ends this long after the last CAL_ENTER / CAL_JOG
+CAL_SERVO_LEN = 18        # pulse_min, pulse_max, home, pulse_a, pulse_b u16; angle_a, angle_b i32 µrad
+CAL_RECORD_LEN = 72       # 4 x CAL_SERVO_LEN
+CAL_STORE_DEFAULT = 0x01  # CAL_STORE flag: erase the EEPROM's record (the compiled default again)
+CALF_PULSE_MIN = 1        # NAK BAD_CALIBRATION detail: the field refused (extra: the servo)
+CALF_PULSE_MAX = 2
+CALF_RANGE = 3
+CALF_HOME = 4
+CALF_PULSE_A = 5
+CALF_PULSE_B = 6
+CALF_POINTS = 7
+CALF_ANGLE = 8
+CAL_FIELD_TEXT = {
+    CALF_PULSE_MIN: f"pulse_min below {CAL_PULSE_LOW} us",
+    CALF_PULSE_MAX: f"pulse_max above {CAL_PULSE_HIGH} us or not above pulse_min",
+    CALF_RANGE: f"pulse_max - pulse_min over {CAL_RANGE_MAX} us",
+    CALF_HOME: "the pulse at 0 rad outside [pulse_min, pulse_max]",
+    CALF_PULSE_A: f"pulse_a outside [{CAL_PULSE_LOW}, {CAL_PULSE_HIGH}] us",
+    CALF_PULSE_B: f"pulse_b outside [{CAL_PULSE_LOW}, {CAL_PULSE_HIGH}] us",
+    CALF_POINTS: "pulse_a = pulse_b or angle_a = angle_b (no slope)",
+    CALF_ANGLE: "an angle beyond +-pi",
+}
 SAVE_AUTOPLAY = 0x01
 SAVE_ERASE = 0x02
 RESET_POWER_ON = 0x01     # STATUS reset_cause: the chip's reset flags at boot
@@ -59,10 +98,16 @@ class Msg(IntEnum):
     STOP = 0x04
     STATUS = 0x05
     SAVE = 0x06
+    CAL_ENTER = 0x07
+    CAL_JOG = 0x08
+    CAL_EXIT = 0x09
+    CAL_STORE = 0x0A
+    CAL_READ = 0x0B
     ACK = 0x80
     INFO = 0x81
     NAK = 0x82
     STATUS_REPLY = 0x85
+    CAL_REPLY = 0x8B
 
 
 class Err(IntEnum):
@@ -80,6 +125,9 @@ class Err(IntEnum):
     SEQ_CRC = 11
     EEPROM = 12
     BAD_ARGUMENT = 13
+    CALIBRATING = 14
+    NOT_CALIBRATING = 15
+    BAD_CALIBRATION = 16
 
 
 ERROR_TEXT = {
@@ -98,6 +146,9 @@ ERROR_TEXT = {
     Err.SEQ_CRC: "whole-sequence CRC mismatch: the upload was discarded",
     Err.EEPROM: "EEPROM write did not read back",
     Err.BAD_ARGUMENT: "invalid argument",
+    Err.CALIBRATING: "refused while calibration mode is active (CAL_EXIT first)",
+    Err.NOT_CALIBRATING: "not in calibration mode (CAL_ENTER first; it ends 5 s after the last jog)",
+    Err.BAD_CALIBRATION: "calibration record refused (detail: the field, extra: the servo)",
 }
 
 
@@ -176,18 +227,25 @@ class Info:
     frame_period_us: int
     pulse_min: tuple
     pulse_max: tuple
+    calibration: int = CAL_DEFAULT   # CAL_* source of the limits in force
 
     @classmethod
     def decode(cls, p: bytes) -> "Info":
         if len(p) != INFO_LEN:
             raise ValueError(f"INFO payload must be {INFO_LEN} bytes, got {len(p)}")
-        v = struct.unpack("<4B3H2BH4H4H", p)
-        return cls((v[0], v[1]), v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], tuple(v[10:14]), tuple(v[14:18]))
+        v = struct.unpack("<4B3H2BH4H4HB", p)
+        return cls((v[0], v[1]), v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], tuple(v[10:14]), tuple(v[14:18]),
+                   v[18])
 
     def encode(self) -> bytes:
-        return struct.pack("<4B3H2BH4H4H", *self.fw_version, self.protocol, self.servo_count, self.capacity,
+        return struct.pack("<4B3H2BH4H4HB", *self.fw_version, self.protocol, self.servo_count, self.capacity,
                            self.arena, self.eeprom_capacity, self.max_chunk, self.rx_timeout_ms,
-                           self.frame_period_us, *self.pulse_min, *self.pulse_max)
+                           self.frame_period_us, *self.pulse_min, *self.pulse_max, self.calibration)
+
+    @property
+    def calibration_text(self) -> str:
+        """'default', 'eeprom' or 'default (eeprom corrupt)'."""
+        return CAL_SOURCE_NAMES.get(self.calibration, f"unknown ({self.calibration})")
 
 
 @dataclass(frozen=True)
@@ -236,6 +294,10 @@ class Status:
     def has_sequence(self) -> bool:
         return bool(self.flags & FLAG_SEQUENCE)
 
+    @property
+    def calibrating(self) -> bool:
+        return bool(self.flags & FLAG_CALIBRATING)
+
 
 @dataclass(frozen=True)
 class Nak:
@@ -261,6 +323,9 @@ class Nak:
             req = Msg(self.request).name
         except ValueError:
             req = f"0x{self.request:02x}"
+        if self.code == Err.BAD_CALIBRATION:
+            return (f"{req} refused: {name}: servo {self.extra}: "
+                    f"{CAL_FIELD_TEXT.get(self.detail, f'field {self.detail}')}")
         return f"{req} refused: {name} ({text}); detail={self.detail}, extra={self.extra}"
 
 

@@ -181,9 +181,11 @@ class Bridge:
             if (tuple(int(v) for v in cal.pulse_min) != info.pulse_min
                     or tuple(int(v) for v in cal.pulse_max) != info.pulse_max):
                 self.close()
-                raise BridgeError(f"firmware pulse limits {info.pulse_min}..{info.pulse_max} differ from "
-                                  f"{cal.source} {tuple(cal.pulse_min)}..{tuple(cal.pulse_max)}: rebuild and "
-                                  f"flash the firmware (make -C firmware)")
+                raise BridgeError(f"firmware pulse limits {info.pulse_min}..{info.pulse_max} (calibration: "
+                                  f"{info.calibration_text}) differ from {cal.source} "
+                                  f"{tuple(int(v) for v in cal.pulse_min)}..{tuple(int(v) for v in cal.pulse_max)}: "
+                                  f"calibrate (watschel-bridge calibrate), or rebuild and flash the firmware "
+                                  f"(make -C firmware)")
 
     def close(self) -> None:
         if self.ser is not None:

@@ -7,19 +7,29 @@
     watschel-bridge stop   --port /dev/ttyUSB0
     watschel-bridge status --port /dev/ttyUSB0
     watschel-bridge save   --port /dev/ttyUSB0 [--no-autoplay] [--repeat 0]   (EEPROM; plays at boot)
-Exit status: 0 ok, 1 refused or failed (the message says why), 2 bad arguments or the port is in use.
+    watschel-bridge calibrate --port /dev/ttyUSB0 [--servos config/servos.yaml] [--yes]   (the wizard)
+Exit status: 0 ok, 1 refused or failed (the message says why; calibrate: quit, nothing written), 2 bad
+arguments or the port is in use.
 """
 from __future__ import annotations
 
 import argparse
+import os
+import select
 import sys
+import termios
+import time
+import tty
+from contextlib import contextmanager
+from pathlib import Path
 
 from watschel_core import protocol as P
 from watschel_core.cli import Parser, option, pipe_safe
-from watschel_core.config import ConfigError, load_geometry
+from watschel_core.config import SERVOS_FILE, ConfigError, config_dir, load_geometry, load_servos
 from watschel_core.sequence import SequenceError, check_count
 from watschel_keyframes.gait import load_gait
 
+from . import calibration as C
 from .bridge import (
     BAUD,
     DEFAULT_RETRIES,
@@ -36,7 +46,7 @@ def parser(max_keyframes: int) -> argparse.ArgumentParser:
     """The options with their ranges: a bad value is one line, exit status 2 (watschel_core.cli).
     No gait plays more cycles than the firmware holds keyframes; the gait's own count is checked later."""
     ap = Parser(prog="watschel-bridge", description=__doc__.splitlines()[0])
-    ap.add_argument("command", choices=["info", "upload", "play", "stop", "status", "save"])
+    ap.add_argument("command", choices=["info", "upload", "play", "stop", "status", "save", "calibrate"])
     ap.add_argument("--port", required=True, help="serial port (or the pty of firmware/build/avr_sim)")
     ap.add_argument("--baud", type=option(integer=True, **BAUD), default=P.BAUD)
     ap.add_argument("--timeout", type=option(**TIMEOUT), default=DEFAULT_TIMEOUT, help="s per request")
@@ -50,6 +60,8 @@ def parser(max_keyframes: int) -> argparse.ArgumentParser:
     ap.add_argument("--repeat", type=option(integer=True, low=0, high=0xFFFF), default=1,
                     help="playbacks, 0 = forever (save: at boot)")
     ap.add_argument("--no-autoplay", action="store_true", help="save: do not play at boot")
+    ap.add_argument("--servos", help="calibrate: the servos.yaml to start from and write (default: config/servos.yaml)")
+    ap.add_argument("--yes", action="store_true", help="calibrate: take the standing pose check as confirmed")
     return ap
 
 
@@ -84,7 +96,8 @@ def run(args, seq) -> None:
             print(f"firmware {i.fw_version[0]}.{i.fw_version[1]}, protocol {i.protocol}, {i.servo_count} servos, "
                   f"capacity {i.capacity} keyframes (arena {i.arena}, EEPROM {i.eeprom_capacity}), "
                   f"frame {i.frame_period_us} us, chunk {i.max_chunk}")
-            print("pulse limits: " + ", ".join(f"[{lo}, {hi}] us" for lo, hi in zip(i.pulse_min, i.pulse_max)))
+            print("pulse limits: " + ", ".join(f"[{lo}, {hi}] us" for lo, hi in zip(i.pulse_min, i.pulse_max))
+                  + f"; calibration: {i.calibration_text}")
         elif args.command == "upload":
             sid = b.upload(seq, args.seq_id)
             print(f"uploaded sequence {sid}: {len(seq)} keyframes, {seq.duration:.3f} s")
@@ -100,6 +113,75 @@ def run(args, seq) -> None:
         else:
             n = b.save(autoplay=not args.no_autoplay, repeat=args.repeat)
             print(f"saved {n} bytes to EEPROM{'' if args.no_autoplay else ', plays at boot'}")
+
+
+KEYS = {b"\x1b[A": "up", b"\x1b[B": "down", b"\x1b[C": "right", b"\x1b[D": "left", b"+": "+", b"=": "+",
+        b"-": "-", b"\r": "enter", b"\n": "enter", b"q": "q", b"Q": "q", b"y": "y", b"Y": "y", b"n": "n",
+        b"N": "n", b"\x03": "q"}
+
+
+@contextmanager
+def raw_keys(fd: int):
+    """The terminal at fd one key at a time, no echo (restored afterwards); yields read(timeout) -> key name
+    or None (nothing pressed: the wizard's keepalive). A pipe is read as it is."""
+    old = termios.tcgetattr(fd) if os.isatty(fd) else None
+    if old is not None:
+        tty.setcbreak(fd)
+    buf = bytearray()
+
+    def read(timeout: float):
+        end = time.monotonic() + timeout
+        while True:
+            for seq, name in KEYS.items():
+                if buf.startswith(seq):
+                    del buf[:len(seq)]
+                    return name
+            if buf and not (buf[:1] == b"\x1b" and len(buf) < 3):
+                del buf[:1]   # a key the wizard does not use
+                continue
+            left = end - time.monotonic()
+            if left <= 0 or not select.select([fd], [], [], left)[0]:
+                return None
+            data = os.read(fd, 16)
+            if not data:
+                raise EOFError("the terminal closed")
+            buf.extend(data)
+
+    try:
+        yield read
+    finally:
+        if old is not None:
+            termios.tcsetattr(fd, termios.TCSADRAIN, old)
+
+
+def calibrate(args, servos_path: Path) -> int:
+    """The terminal wizard (calibration.Wizard): 0 when servos.yaml was written, 1 when quit."""
+    geometry = load_geometry()
+    start = load_servos(servos_path)
+    with Bridge(args.port, args.baud, args.timeout, args.retries, calibration=start, check_limits=False) as b:
+        print(f"calibration in force on the chip: {b.info.calibration_text}", flush=True)
+        dev = C.ChipDevice(b, geometry)
+        with raw_keys(sys.stdin.fileno()) as read:
+            w = C.Wizard(start, geometry, dev, servos_path)
+            shown = None
+            while w.phase not in ("done", "quit"):
+                text = (w.message + "\n" if w.message else "") + w.prompt()
+                if text != shown:
+                    print(text, flush=True)
+                    shown = text
+                try:
+                    k = read(C.KEEPALIVE_S)
+                except (KeyboardInterrupt, EOFError):
+                    k = "q"
+                if k is None:
+                    w.keepalive()
+                    continue
+                w.key(k)
+                if args.yes and w.phase == "pose":
+                    print(w.prompt(), flush=True)
+                    w.key("y")
+        print(w.message, flush=True)
+    return 0 if w.phase == "done" else 1
 
 
 @pipe_safe
@@ -122,12 +204,21 @@ def main(argv=None) -> int:
     except ValueError as e:      # GaitError: file, key and reason
         print(f"watschel-bridge: {e}", file=sys.stderr)
         return 1
+    servos_path = None
+    if args.command == "calibrate":
+        servos_path = Path(args.servos) if args.servos else config_dir() / SERVOS_FILE
+        try:
+            load_servos(servos_path)
+        except ConfigError as e:
+            ap.error(f"argument --servos: {e}")
     try:
+        if args.command == "calibrate":
+            return calibrate(args, servos_path)
         run(args, seq)
     except PortInUseError as e:
         print(f"watschel-bridge: {e}", file=sys.stderr)
         return 2
-    except BridgeError as e:
+    except (BridgeError, C.CalibrationError) as e:
         print(f"watschel-bridge: {e}", file=sys.stderr)
         return 1
     return 0
