@@ -402,8 +402,14 @@ class Wizard:
             return
         self.device.leave()
         self.device.store(cal)
+        try:
+            self.pose_pulses = self.device.pose(cal)
+        except ValueError as e:   # GaitError / UnreachableError: the standing keyframe out of reach
+            self.device.restore()
+            self.message = f"not taken: the standing keyframe with this calibration: {e}; record again"
+            self._goto(self.points[0])
+            return
         self.result = cal
-        self.pose_pulses = self.device.pose(cal)
         self.phase = "pose"
         self.message = ""
 
