@@ -368,3 +368,36 @@ def test_calibrate_cli_through_a_pty(slow_chip, servos, geometry, tmp_path):
     r = subprocess.run([sys.executable, "-m", "watschel_servo_bridge.cli", "calibrate", "--port", slow_chip.port,
                         "--servos", str(tmp_path / "missing.yaml")], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--servos" in r.stderr
+
+
+def test_studio_calibrate_page(slow_chip, servos, geometry, tmp_path):
+    """The studio's Calibrate tab on a real viser server and the emulated chip: buttons -> the wizard."""
+    import viser
+
+    from watschel_studio.calibrate_page import CalibrationPage
+
+    path = tmp_path / "servos.yaml"
+    path.write_text((ROOT / "config" / "servos.yaml").read_text())
+    server = viser.ViserServer(host="127.0.0.1", port=18000 + os.getpid() % 1000, verbose=False)
+    messages = []
+    try:
+        page = CalibrationPage(server.gui, geometry, lambda text, error=False: messages.append((text, error)), path)
+        assert "Start" in page.prompt.content
+        page._guard(page.press, "Record")                      # before Start: refused, said so
+        assert messages[-1][1] and "Start first" in messages[-1][0]
+        page._guard(page.start, slow_chip.port, path)
+        assert "calibration: default" in messages[-1][0] and "[1/8]" in page.prompt.content
+        for b in ("+50", "+10", "-1"):
+            page._guard(page.press, b)
+        assert page.wizard.pulse == 1650 + 59 and "pulse 1709 us" in page.prompt.content
+        time.sleep(6.0)                                        # > the chip's 5 s: the keepalive holds the mode
+        s = page.bridge.status()
+        assert s.calibrating and s.pulses[0] == 1709
+        for _ in range(8):
+            page._guard(page.press, "Record")
+        assert page.wizard.phase == "pose" and "does the robot stand" in page.prompt.content
+        page._guard(page.press, "Stands: write")
+        assert page.wizard.phase == "done" and page.bridge is None and not messages[-1][1]
+        assert load_servos(path).pulse_a[0] == 1709 and load_servos(path).pulse_max[0] == 1709
+    finally:
+        server.stop()

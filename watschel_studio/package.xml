@@ -11,6 +11,7 @@
   <exec_depend>watschel_ik</exec_depend>
   <exec_depend>watschel_keyframes</exec_depend>
   <exec_depend>watschel_sim</exec_depend>
+  <exec_depend>watschel_servo_bridge</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <!-- PyPI: viser, yourdfpy (requirements.txt) -->

@@ -10,7 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "numpy", "viser", "yourdfpy", "watschel_sim"],
+    install_requires=["setuptools", "numpy", "viser", "yourdfpy", "watschel_sim", "watschel_servo_bridge"],
     zip_safe=True,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",

@@ -24,6 +24,7 @@ from watschel_sim.description import load_feet
 from watschel_sim.twin import Twin
 
 from .body import RobotBody, quat_to_matrix
+from .calibrate_page import CalibrationPage
 from .editing import JOINT_SYMBOLS, GaitDocument, PoseState, StudioError, pose_ranges
 
 FPS = 30.0  # Hz, preview frame rate
@@ -123,6 +124,8 @@ class Studio:
             self._build_keyframes_tab(gui)
         with tabs.add_tab("Play", viser.Icon.PLAYER_PLAY):
             self._build_play_tab(gui)
+        with tabs.add_tab("Calibrate", viser.Icon.RULER):
+            self.calibration = CalibrationPage(gui, self.geometry, self.message)
 
     def _build_pose_tab(self, gui) -> None:
         """IK variable and joint angle sliders, and the readout of joints, pulses and gCoM."""
@@ -548,6 +551,7 @@ class Studio:
         return f"http://{host}:{self.server.get_port()}"
 
     def stop(self) -> None:
+        self.calibration.stop()
         self._stop_play.set()
         if self._player is not None:
             self._player.join(timeout=2.0)
