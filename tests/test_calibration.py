@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from conftest_firmware import ROOT, EmulatedChip, reference_pulses, wait_until_holding
+from watschel_core import protocol as P
 from watschel_core.config import load_servos
 from watschel_core.sequence import KeyframeSequence
 from watschel_servo_bridge import calibration as C
-from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.bridge import Bridge, BridgeError, NakError
 
 TIMEOUT_FRAMES = P.CAL_TIMEOUT_MS // 20
