@@ -3,6 +3,9 @@
 # linear in between. The mounting direction is in the sign of the slope: a mirrored servo
 # simply has its pulses swapped. Pulses outside [pulse_min, pulse_max] are never sent
 # (hard limits, also enforced by the firmware).
+# `watschel-bridge calibrate` measures pulse_a/pulse_b at angle_a/angle_b, sets the limits to the
+# joint ranges of watschel.yaml, stores the calibration in the chip's EEPROM and rewrites this file
+# (comments kept); gen/ws_config.h (make -C firmware gen) is only the firmware's default.
 # Ranges from the authors' workspace (../shared/FACTS.md): 1050-1650, 1450-2000, 1450-2000,
 # 1050-1450 us over each joint's 45 degrees; recalibrate for your own servos.
 frame_period: 0.020   # s, servo PWM frame (50 Hz); the firmware updates pulses once per frame

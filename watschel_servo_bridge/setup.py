@@ -10,7 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "numpy", "pyserial", "watschel_core", "watschel_keyframes"],
+    install_requires=["setuptools", "numpy", "pyserial", "ruamel.yaml", "watschel_core", "watschel_keyframes"],
     zip_safe=True,
     maintainer="Watschel developers",
     maintainer_email="dev@watschel.invalid",
