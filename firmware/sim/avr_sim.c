@@ -4,11 +4,18 @@
  * Every level change of the servo pins D8-D11 (PB0-PB3) goes to a CSV file as `cycle,pin,level`
  * (cycle: CPU cycles since power-on at 16 MHz; pin: Arduino digital pin number).
  *
- *   avr_sim [--csv FILE] [--pty-link PATH] [--eeprom FILE] [--speed X] [--seconds S] ELF
+ *   avr_sim [--csv FILE] [--pty-link PATH] [--eeprom FILE] [--speed X] [--seconds S]
+ *           [--bootloader HEX] [--reset-on-open] [ELF]
  *
  * Prints "PTY <path>" on stdout once the chip runs. SIGUSR1 resets the chip as a brown-out does
  * (RAM lost, EEPROM kept, BORF set in MCUSR); SIGTERM/SIGINT stop it, writing the EEPROM file back.
- * --speed 1 paces emulated time to the wall clock (upload timing), 0 (default) runs flat out. */
+ * --speed 1 paces emulated time to the wall clock (upload timing), 0 (default) runs flat out.
+ *
+ * A Nano as it comes: --bootloader loads an Intel HEX bootloader (Optiboot at 0x7E00, the old
+ * ATmegaBOOT at 0x7800) into the boot section and starts there at every reset (the BOOTRST fuse);
+ * the application is the ELF if one is given, else blank flash (0xFF) that avrdude can program
+ * through the bootloader (SPM). --reset-on-open resets the chip (EXTRF, the reset pin) each time a
+ * program opens the pty, as the Nano's DTR line and its 100 nF capacitor do when the USB port opens. */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -20,6 +27,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <termios.h>
+#include <sys/inotify.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -28,6 +36,7 @@
 #include <avr_uart.h>
 #include <sim_avr.h>
 #include <sim_elf.h>
+#include <sim_hex.h>
 #include <sim_irq.h>
 #include <sim_regbit.h>
 
@@ -111,11 +120,63 @@ static void pump_pty(avr_irq_t *uart_in)
 }
 
 /* simavr's messages go to stderr, warnings and errors only: stdout carries the PTY line. */
+static int invalid_opcodes;
 static void logger(struct avr_t *a, const int level, const char *fmt, va_list ap)
 {
     (void)a;
-    if (level <= LOG_WARNING)
-        vfprintf(stderr, fmt, ap);
+    if (level > LOG_WARNING)
+        return;
+    if (strstr(fmt, "Invalid Opcode") && ++invalid_opcodes > 1)
+        return;   /* blank flash (0xFFFF words) runs into the boot section: said once, not 16000 times */
+    vfprintf(stderr, fmt, ap);
+}
+
+/* A reset with one MCUSR flag set (RAM lost, EEPROM kept); the input not yet given to the UART is
+ * dropped, as the bytes a resetting chip does not take. */
+static void chip_reset(avr_regbit_t flag, const char *why)
+{
+    in_len = 0;
+    xon = 0;
+    avr_reset(avr);
+    avr_regbit_set(avr, flag);
+    fprintf(stderr, "avr_sim: reset (%s) at cycle %llu\n", why, (unsigned long long)avr->cycle);
+}
+
+/* The pty was opened by a program since the last look (inotify IN_OPEN on the slave). */
+static int opened(int ifd)
+{
+    char buf[sizeof(struct inotify_event) + 256];
+    int any = 0;
+    while (read(ifd, buf, sizeof buf) > 0)
+        any = 1;
+    return any;
+}
+
+/* Load an Intel HEX bootloader into flash; reset starts there. Returns 0 on success. */
+static int load_bootloader(const char *path)
+{
+    ihex_chunk_p chunks = NULL;
+    int n = read_ihex_chunks(path, &chunks);
+    if (n <= 0) {
+        fprintf(stderr, "avr_sim: cannot read the bootloader %s\n", path);
+        return -1;
+    }
+    uint32_t start = UINT32_MAX;
+    for (int i = 0; i < n; i++) {
+        if (chunks[i].baseaddr + chunks[i].size > avr->flashend + 1) {
+            fprintf(stderr, "avr_sim: %s does not fit the flash\n", path);
+            free_ihex_chunks(chunks);
+            return -1;
+        }
+        memcpy(avr->flash + chunks[i].baseaddr, chunks[i].data, chunks[i].size);
+        if (chunks[i].baseaddr < start)
+            start = chunks[i].baseaddr;
+    }
+    free_ihex_chunks(chunks);
+    avr->reset_pc = start;              /* BOOTRST: every reset enters the bootloader */
+    avr->codeend = avr->flashend;       /* the whole flash may run (and be programmed) */
+    fprintf(stderr, "avr_sim: bootloader %s at 0x%04x\n", path, (unsigned)start);
+    return 0;
 }
 
 /* simavr's own sleep callback calls usleep for the time the CPU sleeps: that would tie emulated
@@ -150,14 +211,15 @@ static void pace(double t0, uint64_t c0, double speed, avr_irq_t *uart_in)
 static void usage(void)
 {
     fprintf(stderr, "usage: avr_sim [--csv FILE] [--pty-link PATH] [--eeprom FILE] [--speed X] "
-                    "[--seconds S] firmware.elf\n");
+                    "[--seconds S] [--bootloader HEX] [--reset-on-open] [firmware.elf]\n");
     exit(2);
 }
 
 int main(int argc, char **argv)
 {
-    const char *csv_path = NULL, *link_path = NULL, *eeprom_path = NULL, *elf = NULL;
+    const char *csv_path = NULL, *link_path = NULL, *eeprom_path = NULL, *elf = NULL, *boot_path = NULL;
     double speed = 0, seconds = 0;
+    int reset_on_open = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--csv") && i + 1 < argc)
             csv_path = argv[++i];
@@ -169,18 +231,22 @@ int main(int argc, char **argv)
             speed = atof(argv[++i]);
         else if (!strcmp(argv[i], "--seconds") && i + 1 < argc)
             seconds = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--bootloader") && i + 1 < argc)
+            boot_path = argv[++i];
+        else if (!strcmp(argv[i], "--reset-on-open"))
+            reset_on_open = 1;
         else if (argv[i][0] == '-' || elf)
             usage();
         else
             elf = argv[i];
     }
-    if (!elf || speed < 0 || seconds < 0)
+    if ((!elf && !boot_path) || speed < 0 || seconds < 0)
         usage();
 
     avr_global_logger_set(logger);
     elf_firmware_t fw;
     memset(&fw, 0, sizeof fw);
-    if (elf_read_firmware(elf, &fw) != 0) {
+    if (elf && elf_read_firmware(elf, &fw) != 0) {
         fprintf(stderr, "avr_sim: cannot read ELF %s\n", elf);
         return 1;
     }
@@ -192,9 +258,18 @@ int main(int argc, char **argv)
     avr_init(avr);
     avr->frequency = FREQ;
     avr->log = 1;
-    avr_load_firmware(avr, &fw);
+    if (elf)
+        avr_load_firmware(avr, &fw);
+    else
+        memset(avr->flash, 0xFF, avr->flashend + 1);   /* erased flash */
     avr->frequency = FREQ;
     avr->sleep = no_sleep;
+    if (boot_path) {
+        if (load_bootloader(boot_path) != 0)
+            return 1;
+        avr_reset(avr);
+        avr_regbit_set(avr, avr->reset_flags.porf);   /* power-on: the bootloader starts the application */
+    }
 
     if (eeprom_path) {
         uint8_t ee[1024];
@@ -252,6 +327,14 @@ int main(int argc, char **argv)
             return 1;
         }
     }
+    int ifd = -1;
+    if (reset_on_open) {
+        ifd = inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+        if (ifd < 0 || inotify_add_watch(ifd, name, IN_OPEN) < 0) {
+            fprintf(stderr, "avr_sim: inotify on %s: %s\n", name, strerror(errno));
+            return 1;
+        }
+    }
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
@@ -273,14 +356,12 @@ int main(int argc, char **argv)
         if (avr->cycle < next_poll)
             continue;
         next_poll = avr->cycle + POLL_CYCLES;
+        if (ifd >= 0 && opened(ifd))
+            chip_reset(avr->reset_flags.extrf, "port opened: DTR");
         pump_pty(uart_in);
         if (reset_flag) {
             reset_flag = 0;
-            in_len = 0;
-            xon = 0;
-            avr_reset(avr);
-            avr_regbit_set(avr, avr->reset_flags.borf);   /* the fault modelled: a brown-out */
-            fprintf(stderr, "avr_sim: reset at cycle %llu\n", (unsigned long long)avr->cycle);
+            chip_reset(avr->reset_flags.borf, "brown-out");   /* the fault modelled: a brown-out */
         }
         if (csv && avr->cycle >= next_flush) {
             next_flush = avr->cycle + FLUSH_CYCLES;
