@@ -41,7 +41,7 @@ def bench_upload(tmp, g, sv, sizes, repeats, window):
     rows = []
     rng = np.random.default_rng(0)
     with EmulatedChip(Path(tmp), speed=1.0) as chip:
-        with Bridge(chip.port, calibration=sv, window=window, timeout=1.0) as b:
+        with Bridge(chip.port, calibration=sv, window=window, timeout=1.0, reset_wait=0) as b:
             for n in sizes:
                 seq = random_seq(rng, g, n)
                 times = []
@@ -62,7 +62,7 @@ def bench_playback(tmp, g, sv):
     times = (260 + 300 * k + np.where(k % 3 == 0, 0, rng.integers(1, 20, size=40))) / 1000.0
     seq = KeyframeSequence(times, rng.uniform(g.lower, g.upper, (len(times), 4)))
     with EmulatedChip(Path(tmp)) as chip:
-        with Bridge(chip.port, calibration=sv) as b:
+        with Bridge(chip.port, calibration=sv, reset_wait=0) as b:
             sid = b.upload(seq)
             held = b.status().pulses
             ack = b.play(sid, repeat=1)
@@ -91,7 +91,7 @@ def main(argv=None) -> int:
     build_firmware()
     g, sv = load_geometry(), load_servos()
     with tempfile.TemporaryDirectory() as tmp:
-        with EmulatedChip(Path(tmp)) as chip, Bridge(chip.port, calibration=sv) as b:
+        with EmulatedChip(Path(tmp)) as chip, Bridge(chip.port, calibration=sv, reset_wait=0) as b:
             cap = b.info.capacity
         sizes = sorted({16, 64, g.max_keyframes, cap})
         print("upload, emulator paced to the wall clock (UART at 115200 baud 8N1, UBRR 16 with U2X)")

@@ -54,7 +54,11 @@ def build_firmware() -> str:
 class EmulatedChip:
     """The firmware on an emulated ATmega328P, UART on a pty, servo edges in a CSV file."""
 
-    def __init__(self, workdir: Path, eeprom: Path | None = None, speed: float = 0.0, link: Path | None = None):
+    def __init__(self, workdir: Path, eeprom: Path | None = None, speed: float = 0.0, link: Path | None = None,
+                 elf: Path | None = ELF, bootloader: Path | None = None, reset_on_open: bool = False):
+        """elf: the application (None: blank flash, with a bootloader to program it); bootloader: an
+        Intel HEX image the chip starts at every reset (BOOTRST); reset_on_open: reset (reset pin) each
+        time a program opens the pty, as a Nano's DTR auto-reset does."""
         build_firmware()
         self.workdir = Path(workdir)
         self.csv = self.workdir / f"edges-{time.time_ns()}.csv"
@@ -65,7 +69,13 @@ class EmulatedChip:
             cmd += ["--eeprom", str(eeprom)]
         if link is not None:
             cmd += ["--pty-link", str(link)]
-        self.proc = subprocess.Popen(cmd + [str(ELF)], stdout=subprocess.PIPE, stderr=self.stderr, text=True)
+        if bootloader is not None:
+            cmd += ["--bootloader", str(bootloader)]
+        if reset_on_open:
+            cmd += ["--reset-on-open"]
+        self.log = Path(self.stderr.name)
+        self.proc = subprocess.Popen(cmd + ([str(elf)] if elf is not None else []), stdout=subprocess.PIPE,
+                                     stderr=self.stderr, text=True)
         line = ""
         if select.select([self.proc.stdout], [], [], 10.0)[0]:
             line = self.proc.stdout.readline()
@@ -74,6 +84,12 @@ class EmulatedChip:
             raise RuntimeError(f"avr_sim did not report its pty (got {line!r})")
         self.port = str(link) if link is not None else line.split()[1]
         time.sleep(0.05)   # the firmware enables its UART within microseconds of emulated time
+
+    def resets(self) -> list[int]:
+        """CPU cycles of the resets so far (from the harness's log lines)."""
+        self.stderr.flush()
+        return [int(ln.rsplit(" ", 1)[1]) for ln in self.log.read_text().splitlines()
+                if ln.startswith("avr_sim: reset") and " at cycle " in ln]
 
     def reset(self) -> None:
         """Reset the chip (SIGUSR1): RAM is lost, EEPROM kept."""
@@ -132,7 +148,7 @@ def chip(tmp_path):
 @pytest.fixture
 def bridge(chip, servos):
     from watschel_servo_bridge.bridge import Bridge
-    b = Bridge(chip.port, timeout=0.5, retries=3, calibration=servos)
+    b = Bridge(chip.port, timeout=0.5, retries=3, calibration=servos, reset_wait=0)
     b.open()
     yield b
     b.close()

@@ -248,11 +248,12 @@ def test_port_errors(tmp_path, servos):
     import pty
     master, slave = pty.openpty()                      # a port nobody answers on
     try:
-        b = Bridge(os.ttyname(slave), timeout=0.1, retries=1, calibration=servos, boot_time=0.3)
+        b = Bridge(os.ttyname(slave), timeout=0.1, retries=1, calibration=servos, reset_wait=0.3)
         t0 = time.monotonic()
         with pytest.raises(NoAnswerError, match="HELLO"):
             b.open()
-        assert 0.3 <= time.monotonic() - t0 < 3.0   # kept trying through the boot time, then gave up
+        assert 0.5 <= time.monotonic() - t0 < 3.0   # waited out the reset (0.3 s), then 2 tries of 0.1 s
+        assert os.read(master, 100).count(bytes([P.SYNC0, P.SYNC1])) == 2   # nothing sent during the wait
         assert b.ser is None                         # and closed the port
     finally:
         os.close(master)
@@ -264,14 +265,14 @@ def test_save_and_boot_autoplay(tmp_path, servos, geometry):
     ee = tmp_path / "eeprom.bin"
     seq = seq_of(geometry, 16, step=0.12, seed=9)
     with EmulatedChip(tmp_path, eeprom=ee) as c:
-        with Bridge(c.port, calibration=servos) as b:
+        with Bridge(c.port, calibration=servos, reset_wait=0) as b:
             seq_id = b.upload(seq)
             assert b.save(autoplay=True, repeat=1) == 16 + 16 * 7
             assert b.status().flags & P.FLAG_EEPROM
     assert ee.stat().st_size == 1024
     with EmulatedChip(tmp_path, eeprom=ee) as c:       # power on without a PC: it plays by itself
         time.sleep(0.1)
-        with Bridge(c.port, calibration=servos) as b:
+        with Bridge(c.port, calibration=servos, reset_wait=0) as b:
             s = wait_until_holding(b)
             assert s.flags & P.FLAG_BOOTED_EEPROM and s.stored_id == seq_id
             starts, widths = c.frames()
@@ -280,6 +281,6 @@ def test_save_and_boot_autoplay(tmp_path, servos, geometry):
             assert np.abs(widths[frames] - want).max() <= 1
             b.erase()
     with EmulatedChip(tmp_path, eeprom=ee) as c:       # erased: holds home
-        with Bridge(c.port, calibration=servos) as b:
+        with Bridge(c.port, calibration=servos, reset_wait=0) as b:
             s = b.status()
             assert not s.has_sequence and not s.flags & P.FLAG_EEPROM

@@ -49,7 +49,7 @@ def test_backoff_on_a_fake_clock(tmp_path, servos):
     the port appears: connected at the next try, the delay back at reconnect_min; lost: retried after it."""
     clock = FakeClock()
     link_path = tmp_path / "ttyWATSCHEL"
-    link = Link(settings({"port": str(link_path), "reconnect_min": 0.25, "reconnect_max": 1.0}), servos,
+    link = Link(settings({"port": str(link_path), "reset_wait": 0, "reconnect_min": 0.25, "reconnect_max": 1.0}), servos,
                 clock=clock)
     t0, tries = clock.t, []
     for _ in range(48):                       # 3 s in steps of 1/16 s
@@ -77,7 +77,7 @@ def play_and_reset(tmp_path, servos, geometry, on_reset):
     rng = np.random.default_rng(8)
     seq = KeyframeSequence(0.2 + 0.2 * np.arange(20), rng.uniform(geometry.lower, geometry.upper, (20, 4)))
     chip = EmulatedChip(tmp_path, speed=1)    # 4.0 s of playback in wall time
-    link = Link(settings({"port": chip.port, "on_reset": on_reset}), servos)
+    link = Link(settings({"port": chip.port, "reset_wait": 0, "on_reset": on_reset}), servos)
     link.tick()
     assert link.submit(seq)
     link.tick()

@@ -18,7 +18,7 @@ from watschel_core.sequence import KeyframeSequence
 
 def test_cli_against_the_chip(chip, servos):
     def cli(*args):
-        return subprocess.run([sys.executable, "-m", "watschel_servo_bridge.cli", *args, "--port", chip.port],
+        return subprocess.run([sys.executable, "-m", "watschel_servo_bridge.cli", *args, "--port", chip.port, "--reset-wait", "0"],
                               capture_output=True, text=True, timeout=60)
     r = cli("info")
     assert r.returncode == 0 and "capacity" in r.stdout, r.stderr
@@ -59,7 +59,7 @@ def test_node_over_dds(tmp_path, start_node, ros_node, servos, geometry):
         node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append(diag_values(m)), 10)
         pub = node.create_publisher(JointTrajectory, TOPIC, sequence_qos())
         bridge = start_node("watschel_servo_bridge.servo_bridge_node",
-                            {"port": str(link), "repeat": 1, "diagnostics_period": 0.2, "reconnect_max": 0.5})
+                            {"port": str(link), "reset_wait": 0, "repeat": 1, "diagnostics_period": 0.2, "reconnect_max": 0.5})
         assert spin_for(ex, lambda: any(d.get("state") == "connected" for d in diags), 20), bridge.output()
         rng = np.random.default_rng(4)
         seq = KeyframeSequence(0.2 + 0.1 * np.arange(12), rng.uniform(geometry.lower, geometry.upper, (12, 4)))
@@ -119,7 +119,7 @@ def test_node_parameters(tmp_path, start_node, ros_node):
     chip = EmulatedChip(tmp_path, link=link)
     try:
         proc = start_node("watschel_servo_bridge.servo_bridge_node",
-                          {"port": str(link), "timeout": 1, "reconnect_min": 1, "diagnostics_period": 1})
+                          {"port": str(link), "reset_wait": 0, "timeout": 1, "reconnect_min": 1, "diagnostics_period": 1})
         assert proc.wait_for_output(", capacity ", 20), proc.output()
         results = _set(node, ex, timeout=float("nan"))
         assert not results[0].successful and "'timeout' must be a finite number" in results[0].reason
@@ -150,7 +150,7 @@ def test_node_notices_a_chip_reset_and_resumes(tmp_path, start_node, ros_node, g
         node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append(diag_values(m)), 10)
         pub = node.create_publisher(JointTrajectory, TOPIC, sequence_qos())
         proc = start_node("watschel_servo_bridge.servo_bridge_node",
-                          {"port": str(link), "diagnostics_period": 0.2, "on_reset": "resume"})
+                          {"port": str(link), "reset_wait": 0, "diagnostics_period": 0.2, "on_reset": "resume"})
         assert spin_for(ex, lambda: any(d.get("state") == "connected" for d in diags), 20), proc.output()
         rng = np.random.default_rng(5)
         seq = KeyframeSequence(0.2 + 0.2 * np.arange(20), rng.uniform(geometry.lower, geometry.upper, (20, 4)))
@@ -174,10 +174,10 @@ def test_cli_refused_while_the_node_holds_the_port(tmp_path, start_node, ros_nod
     link = tmp_path / "ttyWATSCHEL"
     chip = EmulatedChip(tmp_path, link=link)
     try:
-        proc = start_node("watschel_servo_bridge.servo_bridge_node", {"port": str(link), "diagnostics_period": 0.2})
+        proc = start_node("watschel_servo_bridge.servo_bridge_node", {"port": str(link), "reset_wait": 0, "diagnostics_period": 0.2})
         assert proc.wait_for_output(", capacity ", 20), proc.output()
         for _ in range(3):
-            r = subprocess.run([sys.executable, "-m", "watschel_servo_bridge.cli", "status", "--port", str(link)],
+            r = subprocess.run([sys.executable, "-m", "watschel_servo_bridge.cli", "status", "--port", str(link), "--reset-wait", "0"],
                                capture_output=True, text=True, timeout=60)
             assert r.returncode == 2 and "is in use" in r.stderr and len(r.stderr.strip().splitlines()) == 1
         time.sleep(1.0)

@@ -151,7 +151,7 @@ def test_sequence_ids_unique_per_upload(chip, servos, geometry):
     seq = seq_of(geometry, 4)
     ids = []
     for _ in range(2):
-        with Bridge(chip.port, calibration=servos) as b:
+        with Bridge(chip.port, calibration=servos, reset_wait=0) as b:
             ids += [b.upload(seq), b.upload(seq)]
             assert b.status().stored_id == ids[-1]
     assert len(set(ids)) == len(ids), ids
@@ -178,7 +178,7 @@ def test_truncated_frame_does_not_swallow_the_next_request(chip, bridge, cut):
 
 def test_truncated_frame_then_request_5ms_later(tmp_path, servos):
     """Item 3 on a chip paced to the wall clock: the STATUS comes 5 ms after the cut-off PLAY."""
-    with EmulatedChip(tmp_path, speed=1) as c, Bridge(c.port, calibration=servos) as b:
+    with EmulatedChip(tmp_path, speed=1) as c, Bridge(c.port, calibration=servos, reset_wait=0) as b:
         for tag, gap in ((50, 0.0), (51, 0.005)):
             b.ser.write(P.encode_frame(P.Msg.PLAY, tag, P.encode_play(1, 1))[:7])
             time.sleep(gap)
@@ -190,7 +190,7 @@ def test_truncated_frame_then_request_5ms_later(tmp_path, servos):
 
 def test_speed_one_runs_at_the_wall_clock(tmp_path, servos):
     """Item 5: --speed 1 paces emulated time to the wall clock (within 3 %)."""
-    with EmulatedChip(tmp_path, speed=1) as c, Bridge(c.port, calibration=servos) as b:
+    with EmulatedChip(tmp_path, speed=1) as c, Bridge(c.port, calibration=servos, reset_wait=0) as b:
         f0, t0 = b.status().frame, time.monotonic()
         time.sleep(2.0)
         f1, t1 = b.status().frame, time.monotonic()
@@ -199,7 +199,7 @@ def test_speed_one_runs_at_the_wall_clock(tmp_path, servos):
 
 
 def cli(port, *args, timeout=60):
-    return subprocess.run([sys.executable, "-m", "watschel_servo_bridge.cli", *args, "--port", port],
+    return subprocess.run([sys.executable, "-m", "watschel_servo_bridge.cli", *args, "--port", port, "--reset-wait", "0"],
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -207,7 +207,7 @@ def test_second_client_is_refused(chip, bridge):
     """Item 7: the port is opened exclusively; a second client gets one line, the first notices nothing."""
     s0 = bridge.status()
     with pytest.raises(PortError, match="in use"):
-        Bridge(chip.port, calibration=bridge.calibration).open()
+        Bridge(chip.port, calibration=bridge.calibration, reset_wait=0).open()
     r = cli(chip.port, "status")
     assert r.returncode == 2 and "in use" in r.stderr and chip.port in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
@@ -218,7 +218,7 @@ def test_second_client_is_refused(chip, bridge):
 def test_concurrent_cli_uploads(chip):
     """Item 7: three uploads at once: each one succeeds or is refused with "in use", none breaks another."""
     procs = [subprocess.Popen([sys.executable, "-m", "watschel_servo_bridge.cli", "upload", "--gait", "paper",
-                               "--port", chip.port], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               "--port", chip.port, "--reset-wait", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for _ in range(3)]
     results = [(p.wait(60), p.stdout.read(), p.stderr.read()) for p in procs]
     for rc, out, err in results:

@@ -11,5 +11,6 @@
     diagnostics_period: 1.0  # s, between diagnostics messages
     reconnect_min: 0.2       # s, first reconnect delay; doubles up to reconnect_max
     reconnect_max: 5.0       # s, longest reconnect delay
+    reset_wait: 2.0          # s of silence after opening the port: a Nano resets (DTR) and its bootloader listens first; 0..10, 0 if the port does not reset the board
     on_reset: report         # after a chip reset: report | upload (the last sequence again) | resume (and play it)
     record: ""               # folder for a rosbag2 MCAP bag of each run (keyframe_sequence, /diagnostics with the firmware STATUS); "" = off

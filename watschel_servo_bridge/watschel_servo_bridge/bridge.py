@@ -1,6 +1,6 @@
 """Bridge: a KeyframeSequence to the Watschel firmware over a serial port (pyserial).
 
-    with Bridge("/dev/ttyUSB0") as b:          # opens, handshakes with HELLO -> INFO
+    with Bridge("/dev/ttyUSB0") as b:          # opens, waits out the Nano's auto-reset, HELLO -> INFO
         seq_id = b.upload(seq)                 # windowed chunks, each ACKed, retried on loss
         b.play(seq_id, repeat=4)
 
@@ -30,8 +30,15 @@ from . import protocol as P
 BAUD = {"low": 1, "high": 921600}
 TIMEOUT = {"low": 0, "low_open": True, "high": 60, "unit": "s"}     # per request
 RETRIES = {"low": 0, "high": 100}
+RESET_WAIT = {"low": 0, "high": 10, "unit": "s"}
 DEFAULT_TIMEOUT = 0.5     # s per request
 DEFAULT_RETRIES = 3
+# Opening the USB port of a Nano/Uno resets it (DTR through a 100 nF capacitor to RESET) and its
+# bootloader listens for avrdude before it starts the firmware (measured on the emulated chip:
+# docs/robot.md); what the host sends meanwhile goes to the bootloader. 0 for a port that does not
+# reset the chip (the emulator without --reset-on-open, a board with the auto-reset cut).
+DEFAULT_RESET_WAIT = 2.0  # s
+HOST_PACKAGE = "watschel_servo_bridge"
 
 
 class BridgeError(Exception):
@@ -44,6 +51,14 @@ class PortError(BridgeError):
 
 class PortInUseError(PortError):
     """Another program holds the port (it is opened exclusively: two clients would mix their frames)."""
+
+
+class VersionError(BridgeError):
+    """The firmware speaks another protocol version than this host; the message names both and what to do."""
+
+    def __init__(self, message: str, chip_protocol: int, chip_firmware: tuple | None):
+        super().__init__(message)
+        self.chip_protocol, self.chip_firmware = chip_protocol, chip_firmware
 
 
 class NoAnswerError(BridgeError):
@@ -122,16 +137,17 @@ class Bridge:
     """One serial connection to the firmware. Not thread-safe: one caller at a time."""
 
     def __init__(self, port: str, baud: int = P.BAUD, timeout: float = DEFAULT_TIMEOUT, retries: int = DEFAULT_RETRIES,
-                 calibration=None, window: int = 4, check_limits: bool = True, boot_time: float = 2.5):
-        """boot_time: how long open() keeps saying HELLO; opening the port of a Nano/Uno resets it
-        (DTR) and its bootloader runs for up to about 2 s before the firmware answers.
-        Bad numbers raise ValueError naming the argument and its range (BAUD, TIMEOUT, RETRIES)."""
+                 calibration=None, window: int = 4, check_limits: bool = True,
+                 reset_wait: float = DEFAULT_RESET_WAIT):
+        """reset_wait: s that open() stays silent after opening the port, while the board's auto-reset
+        and bootloader run; then it drains what came meanwhile and handshakes (HELLO, with retries).
+        Bad numbers raise ValueError naming the argument and its range (BAUD, TIMEOUT, RETRIES, RESET_WAIT)."""
         self.port = port
         self.baud = number(baud, "baud", integer=True, **BAUD)
         self.timeout = number(timeout, "timeout", **TIMEOUT)
         self.retries = number(retries, "retries", integer=True, **RETRIES)
         self.window = number(window, "window", integer=True, low=1, high=16)
-        self.boot_time = number(boot_time, "boot_time", low=0, high=60)
+        self.reset_wait = number(reset_wait, "reset_wait", **RESET_WAIT)
         self.calibration = calibration
         self.check_limits = check_limits
         self.ser = None
@@ -143,10 +159,23 @@ class Bridge:
         self.bytes_sent = 0
         self.bytes_received = 0
         self.resends = 0
+        self.boot_noise = 0       # bytes drained after the reset wait
 
     # --- connection ---
     def open(self) -> P.Info:
-        """Open the port exclusively (PortInUseError if another program has it) and handshake."""
+        """Open the port exclusively (PortInUseError if another program has it), wait `reset_wait` s
+        for the board's auto-reset, drain the bytes that came meanwhile, handshake (VersionError if
+        the firmware speaks another protocol)."""
+        self.open_port()
+        time.sleep(self.reset_wait)
+        try:
+            return self.handshake()
+        except BridgeError:
+            self.close()
+            raise
+
+    def open_port(self) -> None:
+        """Only open the port (this resets a Nano: handshake() after `reset_wait`)."""
         try:
             self.ser = serial.Serial(self.port, self.baud, timeout=self.timeout, write_timeout=5 * self.timeout,
                                      exclusive=True)
@@ -155,36 +184,68 @@ class Bridge:
                 raise PortInUseError(f"port {self.port} is in use by another program (a servo_bridge_node or "
                                      f"another watschel-bridge)") from None
             raise PortError(f"cannot open serial port {self.port}: {e}") from None
-        self.ser.reset_input_buffer()
-        self.decoder = P.FrameDecoder()
-        deadline = time.monotonic() + self.boot_time
+
+    def drain(self) -> int:
+        """Drop what arrived since the port opened (bootloader replies, line noise); returns the bytes dropped."""
+        n = 0
         try:
-            while True:
-                try:
-                    self.info = self.hello()
-                    break
-                except NoAnswerError:
-                    if time.monotonic() >= deadline:
-                        raise
-        except BridgeError:
-            self.close()
-            raise
-        self._check_info(self.info)
-        return self.info
+            while self.ser.in_waiting:
+                n += len(self.ser.read(self.ser.in_waiting))
+            self.ser.reset_input_buffer()
+        except (serial.SerialException, OSError, TypeError) as e:
+            raise PortError(f"serial port {self.port} failed on read: {e}") from None
+        self.boot_noise += n
+        self.decoder = P.FrameDecoder()
+        return n
+
+    def handshake(self) -> P.Info:
+        """Drain, HELLO -> INFO (retried), and check the firmware: protocol version, servo count, limits.
+        The port stays open on failure (open() closes it)."""
+        self.drain()
+        try:
+            info = self.hello()
+        except NakError as e:
+            if e.code != P.Err.BAD_VERSION:
+                raise
+            chip = e.nak.extra   # the version the chip speaks
+            raise self._version_error(chip, self._firmware_version(chip)) from None
+        self._check_info(info)
+        self.info = info
+        return info
+
+    def _firmware_version(self, version: int) -> tuple | None:
+        """(major, minor) of a firmware that speaks protocol `version`: HELLO in its version; every
+        version's INFO begins with firmware major, minor, protocol. None if it does not answer so."""
+        self._pending = []
+        tag = self._send(P.Msg.HELLO, version=version)
+        f = self._receive({tag}, time.monotonic() + self.timeout)
+        if f is None or f.type != P.Msg.INFO or len(f.payload) < 3 or f.payload[2] != version:
+            return None
+        return f.payload[0], f.payload[1]
+
+    def _version_error(self, chip: int, firmware: tuple | None) -> VersionError:
+        fw = f"firmware {firmware[0]}.{firmware[1]}" if firmware else "the firmware"
+        todo = (f"flash this checkout's firmware (make -C firmware flash PORT={self.port}) or update the host "
+                f"package to one that speaks protocol {chip}")
+        if chip > P.PROTOCOL_VERSION:   # the chip is newer: the host is the one to update first
+            todo = (f"update the host package (git pull && make install) or flash this checkout's firmware "
+                    f"(make -C firmware flash PORT={self.port})")
+        return VersionError(f"{fw} on {self.port} speaks protocol {chip}, this host ({HOST_PACKAGE}) speaks "
+                            f"protocol {P.PROTOCOL_VERSION}: {todo}", chip, firmware)
 
     def _check_info(self, info: P.Info) -> None:
-        if info.protocol != P.PROTOCOL_VERSION or info.servo_count != P.SERVO_COUNT:
-            self.close()
-            raise BridgeError(f"firmware speaks protocol {info.protocol} with {info.servo_count} servos; "
-                              f"this bridge speaks {P.PROTOCOL_VERSION} with {P.SERVO_COUNT}")
+        if info.protocol != P.PROTOCOL_VERSION:
+            raise self._version_error(info.protocol, info.fw_version)
+        if info.servo_count != P.SERVO_COUNT:
+            raise BridgeError(f"firmware {info.fw_version[0]}.{info.fw_version[1]} drives {info.servo_count} "
+                              f"servos; this bridge drives {P.SERVO_COUNT}")
         if self.check_limits:
             cal = self._calibration()
             if (tuple(int(v) for v in cal.pulse_min) != info.pulse_min
                     or tuple(int(v) for v in cal.pulse_max) != info.pulse_max):
-                self.close()
                 raise BridgeError(f"firmware pulse limits {info.pulse_min}..{info.pulse_max} differ from "
                                   f"{cal.source} {tuple(cal.pulse_min)}..{tuple(cal.pulse_max)}: rebuild and "
-                                  f"flash the firmware (make -C firmware)")
+                                  f"flash the firmware (make -C firmware flash PORT={self.port})")
 
     def close(self) -> None:
         if self.ser is not None:
@@ -207,11 +268,11 @@ class Bridge:
         return self.calibration
 
     # --- frames ---
-    def _send(self, msg_type: int, payload: bytes = b"") -> int:
+    def _send(self, msg_type: int, payload: bytes = b"", version: int = P.PROTOCOL_VERSION) -> int:
         if self.ser is None:
             raise PortError(f"serial port {self.port} is not open")
         tag = next(self._tags)
-        data = P.encode_frame(msg_type, tag, payload)
+        data = P.encode_frame(msg_type, tag, payload, version)
         try:
             self.ser.write(data)
         except (serial.SerialException, OSError) as e:

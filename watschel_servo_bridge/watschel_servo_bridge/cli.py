@@ -7,7 +7,10 @@
     watschel-bridge stop   --port /dev/ttyUSB0
     watschel-bridge status --port /dev/ttyUSB0
     watschel-bridge save   --port /dev/ttyUSB0 [--no-autoplay] [--repeat 0]   (EEPROM; plays at boot)
-Exit status: 0 ok, 1 refused or failed (the message says why), 2 bad arguments or the port is in use.
+Opening the port of a Nano resets it: every command first waits --reset-wait s (default 2) for its
+bootloader, then handshakes; --reset-wait 0 for a port that does not reset the chip (the emulator).
+Exit status: 0 ok, 1 refused or failed (the message says why), 2 bad arguments, the port is in use,
+or the firmware speaks another protocol version (the line names both and what to do).
 """
 from __future__ import annotations
 
@@ -22,13 +25,16 @@ from watschel_keyframes.gait import load_gait
 from . import protocol as P
 from .bridge import (
     BAUD,
+    DEFAULT_RESET_WAIT,
     DEFAULT_RETRIES,
     DEFAULT_TIMEOUT,
+    RESET_WAIT,
     RETRIES,
     TIMEOUT,
     Bridge,
     BridgeError,
     PortInUseError,
+    VersionError,
 )
 
 
@@ -41,6 +47,9 @@ def parser(max_keyframes: int) -> argparse.ArgumentParser:
     ap.add_argument("--baud", type=option(integer=True, **BAUD), default=P.BAUD)
     ap.add_argument("--timeout", type=option(**TIMEOUT), default=DEFAULT_TIMEOUT, help="s per request")
     ap.add_argument("--retries", type=option(integer=True, **RETRIES), default=DEFAULT_RETRIES)
+    ap.add_argument("--reset-wait", type=option(**RESET_WAIT), default=DEFAULT_RESET_WAIT,
+                    help="s to wait after opening the port while a Nano's auto-reset and bootloader run "
+                         f"(default {DEFAULT_RESET_WAIT:g}; 0 if the port does not reset the board)")
     ap.add_argument("--gait", help="gait name in config/gaits or a YAML file")
     ap.add_argument("--profile", default="real", help="timing profile of the gait (default: real)")
     ap.add_argument("--cycles", type=option(integer=True, low=0, high=max_keyframes), default=None,
@@ -78,7 +87,7 @@ def print_status(s: P.Status) -> None:
 
 
 def run(args, seq) -> None:
-    with Bridge(args.port, args.baud, args.timeout, args.retries) as b:
+    with Bridge(args.port, args.baud, args.timeout, args.retries, reset_wait=args.reset_wait) as b:
         if args.command == "info":
             i = b.info
             print(f"firmware {i.fw_version[0]}.{i.fw_version[1]}, protocol {i.protocol}, {i.servo_count} servos, "
@@ -123,7 +132,7 @@ def main(argv=None) -> int:
         return 1
     try:
         run(args, seq)
-    except PortInUseError as e:
+    except (PortInUseError, VersionError) as e:
         print(f"watschel-bridge: {e}", file=sys.stderr)
         return 2
     except BridgeError as e:

@@ -1,6 +1,8 @@
 """The link to the firmware as a long-running client keeps it (servo_bridge_node wraps it; no ROS).
 
-Opens the port with exponential backoff (reconnect_min doubling up to reconnect_max), delivers
+Opens the port with exponential backoff (reconnect_min doubling up to reconnect_max), waits
+`reset_wait` s for the board's auto-reset without blocking (tick() returns meanwhile), handshakes
+(a firmware of another protocol version is logged once, with both versions, and nothing moves), delivers
 each sequence (upload, then PLAY with `autoplay`), polls STATUS, notices when the playback ended and
 when the chip was reset (its frame counter, which counts from boot, went back, or the sequence it
 held is gone), reports the reset with its cause, and then, per `on_reset`: only reports it
@@ -22,13 +24,17 @@ from watschel_core.numbers import flag, number, one_of
 from . import protocol as P
 from .bridge import (
     BAUD,
+    DEFAULT_RESET_WAIT,
     DEFAULT_RETRIES,
     DEFAULT_TIMEOUT,
+    RESET_WAIT,
     RETRIES,
     TIMEOUT,
     Bridge,
     BridgeError,
     NakError,
+    NoAnswerError,
+    PortError,
     to_wire,
 )
 
@@ -51,6 +57,7 @@ class Settings:
     reconnect_min: float = 0.2
     reconnect_max: float = 5.0
     on_reset: str = "report"
+    reset_wait: float = DEFAULT_RESET_WAIT
 
 
 DESCRIPTIONS = {
@@ -64,6 +71,7 @@ DESCRIPTIONS = {
     "reconnect_min": "s, first reconnect delay",
     "reconnect_max": "s, longest reconnect delay",
     "on_reset": "after a chip reset: report | upload (the last sequence again) | resume (and play it)",
+    "reset_wait": "s of silence after opening the port: the Nano's auto-reset and bootloader (0..10)",
 }
 # The node's parameters, name: (default, description); watschel_bringup/config/servo_bridge.yaml sets them.
 PARAMETERS = {f.name: (f.default, DESCRIPTIONS[f.name]) for f in fields(Settings)}
@@ -86,7 +94,8 @@ def settings(values: dict) -> Settings:
                retries=num("retries", integer=True, **RETRIES),
                repeat=num("repeat", integer=True, low=0, high=0xFFFF),
                diagnostics_period=num("diagnostics_period", low=0, low_open=True, high=3600, unit="s"),
-               reconnect_min=num("reconnect_min", low=0, low_open=True, high=60, unit="s"))
+               reconnect_min=num("reconnect_min", low=0, low_open=True, high=60, unit="s"),
+               reset_wait=num("reset_wait", **RESET_WAIT))
     out["reconnect_max"] = num("reconnect_max", low=out["reconnect_min"], high=3600, unit="s")
     return Settings(**out)
 
@@ -101,6 +110,9 @@ class Link:
         self.notify = notify or (lambda: None)
         self.log = log or (lambda level, text: None)
         self.bridge: Bridge | None = None
+        self.opening: Bridge | None = None   # port open, waiting out the board's reset until ready_at
+        self.ready_at = 0.0
+        self.refused = ""                    # the last refusal logged (a wrong firmware: logged once)
         self.backoff, self.next_try, self.attempts = s.reconnect_min, clock(), 0
         self.state, self.message, self.level = "disconnected", "not connected yet", "warn"
         self.pending = None            # (sequence, play) waiting to be delivered
@@ -122,27 +134,55 @@ class Link:
 
     # --- connection ---
     def connect(self) -> bool:
+        """Open the port when due, then (reset_wait s later, without blocking) drain and handshake."""
         if self.bridge is not None:
             return True
         now = self.clock()
-        if now < self.next_try:
-            return False
-        self.attempts += 1
         s = self.s
-        b = Bridge(s.port, s.baud, s.timeout, s.retries, calibration=self.calibration)
-        try:
-            info = b.open()
-        except BridgeError as e:
-            self.next_try = now + self.backoff
-            self.state, self.message, self.level = "disconnected", f"{e}; retrying in {self.backoff:.1f} s", "warn"
-            self.backoff = min(2 * self.backoff, s.reconnect_max)
-            self.notify()
+        if self.opening is None:
+            if now < self.next_try:
+                return False
+            self.attempts += 1
+            b = Bridge(s.port, s.baud, s.timeout, s.retries, calibration=self.calibration, reset_wait=s.reset_wait)
+            try:
+                b.open_port()
+            except BridgeError as e:
+                self._failed(e, now)
+                return False
+            self.opening, self.ready_at = b, now + s.reset_wait
+            if s.reset_wait > 0:
+                self.state, self.message, self.level = ("disconnected", f"port {s.port} open, waiting "
+                                                        f"{s.reset_wait:g} s for the board's reset", "warn")
+                self.notify()
+                return False
+        if now < self.ready_at:
             return False
-        self.bridge, self.backoff = b, s.reconnect_min
+        b, self.opening = self.opening, None
+        try:
+            info = b.handshake()
+        except BridgeError as e:
+            b.close()
+            self._failed(e, now)
+            return False
+        self.bridge, self.backoff, self.refused = b, s.reconnect_min, ""
         self._event("ok", f"firmware {info.fw_version[0]}.{info.fw_version[1]} on {s.port}, capacity "
                           f"{info.capacity} keyframes", "connected")
         self.poll()   # a chip that restarted while the port was away is noticed at once
         return self.bridge is not None
+
+    def _failed(self, e: BridgeError, now: float) -> None:
+        """No connection this time: retry after the backoff. A port that is missing or silent is a
+        warning; a firmware that answers but does not fit (another protocol version, other pulse
+        limits) is an error, logged once: nothing is sent to it, the robot does not move."""
+        self.next_try = now + self.backoff
+        wrong_firmware = not isinstance(e, (PortError, NoAnswerError))
+        if wrong_firmware and str(e) != self.refused:
+            self.refused = str(e)
+            self.log("error", f"{e}; nothing is sent to it")
+        self.state, self.message = "disconnected", f"{e}; retrying in {self.backoff:.1f} s"
+        self.level = "error" if wrong_firmware else "warn"
+        self.backoff = min(2 * self.backoff, self.s.reconnect_max)
+        self.notify()
 
     def lost(self, e: Exception) -> None:
         if self.bridge is not None:
@@ -152,14 +192,17 @@ class Link:
         self._event("warn", f"port lost: {e}", "disconnected")
 
     def close(self) -> None:
-        if self.bridge is not None:
-            self.bridge.close()
-            self.bridge = None
+        for b in (self.bridge, self.opening):
+            if b is not None:
+                b.close()
+        self.bridge = self.opening = None
 
     def reconfigure(self, s: Settings) -> None:
-        """New settings; a new port or baud rate reconnects at once, timeout and retries apply now."""
+        """New settings; a new port or baud rate reconnects at once (so does a new reset_wait while a
+        connection is under way), timeout and retries apply now."""
         old, self.s = self.s, s
-        if (s.port, s.baud) != (old.port, old.baud):
+        if (s.port, s.baud) != (old.port, old.baud) or (s.reset_wait != old.reset_wait
+                                                  and self.opening is not None):
             self.close()
             self.state, self.next_try, self.backoff = "disconnected", self.clock(), s.reconnect_min
         elif self.bridge is not None:
