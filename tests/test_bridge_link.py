@@ -38,7 +38,10 @@ def test_settings_take_ints_refuse_nan_and_name_the_parameter():
                       ({"reconnect_min": 2.0, "reconnect_max": 1.0}, "parameter 'reconnect_max' must be in [2, 3600] s"),
                       ({"port": ""}, "parameter 'port' must be a non-empty string"),
                       ({"autoplay": 1}, "parameter 'autoplay' must be true or false"),
-                      ({"on_reset": "reboot"}, "parameter 'on_reset' must be one of 'report', 'upload', 'resume'")]:
+                      ({"on_reset": "reboot"}, "parameter 'on_reset' must be one of 'report', 'upload', 'resume'"),
+                      ({"reset_wait": 10.5}, "parameter 'reset_wait' must be in [0, 10] s, got 10.5"),
+                      ({"reset_wait": -1}, "parameter 'reset_wait' must be in [0, 10] s"),
+                      ({"reset_wait": math.nan}, "parameter 'reset_wait' must be a finite number")]:
         with pytest.raises(ParameterError) as e:
             settings(bad)
         assert text in str(e.value), (bad, str(e.value))
@@ -71,6 +74,27 @@ def test_backoff_on_a_fake_clock(tmp_path, servos):
     link.poll()                               # the chip went away
     assert link.state == "disconnected" and link.bridge is None and link.next_try == clock.t + 0.25
     link.close()
+
+
+def test_reset_wait_on_a_fake_clock(tmp_path, servos):
+    """The port opens at once; the handshake comes reset_wait later, tick() never blocks on it, and
+    nothing reaches the chip before (its first STATUS shows the one HELLO and that STATUS)."""
+    clock = FakeClock()
+    with EmulatedChip(tmp_path) as chip:
+        link = Link(settings({"port": chip.port, "reset_wait": 1.5}), servos, clock=clock)
+        t0 = time.monotonic()
+        link.tick()
+        assert link.opening is not None and link.bridge is None and link.attempts == 1
+        assert "waiting 1.5 s for the board's reset" in link.message
+        clock.t += 1.25
+        link.tick()
+        assert link.bridge is None and link.attempts == 1
+        assert time.monotonic() - t0 < 1.0   # the 1.25 s passed on the fake clock only: nothing slept
+        clock.t += 0.25
+        link.tick()
+        assert link.state == "connected" and link.level == "ok", link.message
+        assert link.status.rx_frames == 2 and link.status.garbage == 0
+        link.close()
 
 
 def play_and_reset(tmp_path, servos, geometry, on_reset):

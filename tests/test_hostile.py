@@ -207,6 +207,7 @@ CLI_CASES = [
     case("watschel-bridge", ["status", "--port", NO_PORT], "--baud", COUNT + ["0", "-9600"]),
     case("watschel-bridge", ["status", "--port", NO_PORT], "--timeout", POSITIVE),
     case("watschel-bridge", ["status", "--port", NO_PORT], "--retries", COUNT),
+    case("watschel-bridge", ["status", "--port", NO_PORT], "--reset-wait", NONNEGATIVE + ["10.5"]),
     case("watschel-bridge", ["save", "--port", NO_PORT], "--repeat", COUNT + ["65536"]),
     case("watschel-bridge", ["play", "--port", NO_PORT], "--seq-id", COUNT + ["65536"]),
     case("watschel-bridge", ["upload", "--port", NO_PORT, "--gait", "paper"], "--cycles", COUNT + HUGE_INT),
@@ -421,7 +422,8 @@ NODES = {
         "autoplay": ["x", 3],
         "diagnostics_period": _POSITIVE_BAD,
         "reconnect_min": _POSITIVE_BAD,
-        "reconnect_max": _POSITIVE_BAD}, None),
+        "reconnect_max": _POSITIVE_BAD,
+        "reset_wait": _NUMBER_BAD + [-1.0, 10.5]}, None),
 }
 # Start-up overrides every node needs here: no serial port, no video, no display.
 BASE = {"servo_bridge_node": ["port:=" + NO_PORT], "twin_node": ["video:=false"]}
