@@ -8,7 +8,8 @@ per `on_reset`) is watschel_servo_bridge.link.Link; this node wraps it. Publishe
 diagnostic_msgs/DiagnosticArray on /diagnostics every diagnostics_period s and after each change.
 
 Parameters (link.PARAMETERS; watschel_bringup/config/servo_bridge.yaml): port, baud, timeout,
-retries, repeat (0 = forever), autoplay, diagnostics_period, reconnect_min, reconnect_max, on_reset;
+retries, repeat (0 = forever), autoplay, diagnostics_period, reconnect_min, reconnect_max, on_reset,
+reset_wait (s of silence after opening the port: a Nano resets and its bootloader listens first);
 and record ('' = off; start only): a folder; the node writes a rosbag2 MCAP bag
 record/servo_bridge_node_<UTC time> of keyframe_sequence and /diagnostics (the firmware's STATUS)
 (watschel_core.bag, bounded; closed when the node stops).
