@@ -14,10 +14,10 @@ import pytest
 
 from conftest import spin_for
 from conftest_firmware import FIRMWARE, EmulatedChip, build_firmware
+from watschel_core import protocol as P
 from watschel_core.names import TOPIC
 from watschel_core.ros import sequence_qos
 from watschel_core.sequence import KeyframeSequence
-from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.bridge import Bridge, VersionError
 from watschel_servo_bridge.link import Link, settings
 

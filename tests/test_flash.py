@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from conftest_firmware import F_CPU, FIRMWARE, EmulatedChip, build_firmware
-from watschel_servo_bridge import protocol as P
+from watschel_core import protocol as P
 from watschel_servo_bridge.bridge import DEFAULT_RESET_WAIT, Bridge, NoAnswerError
 
 ARDUINO_BOOT = Path("/usr/share/arduino/hardware/arduino/avr/bootloaders")

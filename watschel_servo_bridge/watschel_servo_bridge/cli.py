@@ -17,12 +17,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from watschel_core.cli import Parser, option
+from watschel_core import protocol as P
+from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.config import ConfigError, load_geometry
 from watschel_core.sequence import SequenceError, check_count
 from watschel_keyframes.gait import load_gait
 
-from . import protocol as P
 from .bridge import (
     BAUD,
     DEFAULT_RESET_WAIT,
@@ -111,6 +111,7 @@ def run(args, seq) -> None:
             print(f"saved {n} bytes to EEPROM{'' if args.no_autoplay else ', plays at boot'}")
 
 
+@pipe_safe
 def main(argv=None) -> int:
     try:
         cap = load_geometry().max_keyframes

@@ -1,7 +1,7 @@
 """`watschel-sim`: command line of the twin. Subcommands register themselves in SUBCOMMANDS.
 
     watschel-sim render --gait paper --profile sim --out run.mp4 --png run.png
-    watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json]
+    watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json] [--firmware]
     watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
     watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
@@ -26,14 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
-from watschel_core.bag import read_messages
-from watschel_core.cli import Parser, option
+from watschel_core.bag import read_description, read_messages
+from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.names import TOPIC
 from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
 from watschel_keyframes.gaitfile import block, dump
 
+from .firmware import FirmwareMissing, firmware_files
 from .render import select_gl, write_video
 
 MAX_FPS = 240.0  # frames per second of a rendered video (4 physics steps a frame)
@@ -165,6 +166,11 @@ def _servo(args):
 def cmd_walk(args) -> int:
     gait = _gait(args)
     writable_dir(args.out, "--out")
+    if args.firmware:
+        try:
+            firmware_files()   # the ELF and the lockstep library, before anything runs
+        except FirmwareMissing as e:
+            raise bad("--firmware", e) from None
     if not args.no_video:
         select_gl()  # before anything imports mujoco
     from .report import summary, write_report
@@ -180,7 +186,7 @@ def cmd_walk(args) -> int:
     except ValueError as e:
         raise bad("--cycles" if duration is None else "--duration", e) from None
     result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle,
-                  servo=servo)
+                  servo=servo, targets="firmware" if args.firmware else "frames")
     files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video)
     s = summary(result)
     if args.json:
@@ -206,6 +212,9 @@ def add_walk(sub) -> None:
                    help="servo speed limit in deg/s (default: the twin's servo; range: config/twin.yaml servo.ranges)")
     p.add_argument("--latency-frames", type=option(integer=True, low=0), default=None, metavar="N",
                    help="servo latency in 20 ms frames (default: the twin's servo; range: config/twin.yaml)")
+    p.add_argument("--firmware", action="store_true",
+                   help="the real firmware drives the servos: its ELF on an emulated ATmega328P in lockstep "
+                        "(docs/sim.md; build it with `make -C firmware fil`); summary.json target_source")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (no OpenGL needed)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -490,9 +499,14 @@ def recorded_walk(path: str):
 
 def cmd_replay(args) -> int:
     seq, t0, times, xy = recorded_walk(args.bag)
+    from .description import load_feet
     from .twin import Twin
 
-    twin = Twin(args.foot)
+    recorded_foot = read_description(args.bag).get("watschel.foot")
+    foot = args.foot or recorded_foot       # the design the recording says it ran with, unless --feet is given
+    if foot is not None and foot not in load_feet().designs:
+        raise ValueError(f"{args.bag}: foot design {foot!r} is not in config/feet.yaml")
+    twin = Twin(foot)
     twin.advance(t0)             # stand as long as the recorded twin stood
     twin.start(seq)
     run = twin.advance(seq.duration + args.settle)
@@ -516,7 +530,7 @@ def add_replay(sub) -> None:
                                       "with the recorded one")
     p.add_argument("bag", help="a rosbag2 folder twin_node recorded (parameter `record`)")
     p.add_argument("--feet", "--foot", dest="foot", default=None,
-                   help="foot design the recording ran with (default: config/feet.yaml's `default`)")
+                   help="foot design to replay with (default: the one the bag's metadata names, else config/feet.yaml's)")
     p.add_argument("--settle", type=option(low=0, high=60, unit="s"), default=0.5,
                    help="s compared after the sequence ends (twin_node's `settle`, default 0.5)")
     p.set_defaults(func=cmd_replay)
@@ -533,6 +547,7 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+@pipe_safe
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
