@@ -31,7 +31,7 @@ from watschel_keyframes.gaitfile import dump, keep_untouched_lines, round_trip_y
 from .bridge import BridgeError, NakError, WireSequence
 
 STEPS = (1, 10, 50)          # µs per jog key
-TEMPLATE = "docs/angle_template.svg"   # the printable angle template the reference angles are read on
+TEMPLATE = "docs/img/angle_template.svg"   # the printable angle template the reference angles are read on
 POSE_GAIT = "paper"          # the default gait; its first start keyframe is the standing pose
 POSE_MOVE_S = 1.0            # the pose check moves there in 1 s
 KEEPALIVE_S = 1.0            # a jog is repeated this often while waiting for keys (the chip's timeout: 5 s)
