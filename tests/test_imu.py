@@ -34,7 +34,7 @@ def fil_built():
 
 def registers(accel, gyro, temp):
     """The datasheet's conversion at the firmware's set-up: +-2 g (16384 LSB/g), +-500 deg/s (65.5 LSB per deg/s),
-    TEMP_OUT = (T - 36.53) x 340; big-endian from 0x3B."""
+    TEMP_OUT = (T - 36.53) x 340; big-endian from 0x3B (accel x y z, temp, gyro x y z)."""
     v = [*(np.asarray(accel) / G * 16384), (temp - 36.53) * 340, *(np.degrees(gyro) * 65.5)]
     return np.clip(np.floor(np.abs(v) + 0.5) * np.sign(v), -32768, 32767).astype(int)
 
@@ -51,16 +51,18 @@ def test_known_register_values_come_back_through_the_firmwares_driver(fil_built)
     lock.warm_up(1.0)
     rep = lock.imu()
     assert rep.flags & P.IMU_FOUND and rep.errors == 0
-    assert np.array_equal(rep.values, registers(accel, gyro, 31.0)), (rep.values, registers(accel, gyro, 31.0))
+    # the firmware reads what the roll needs: 0x3D-0x44 = accel y, accel z, temp, gyro x (registers 1-4)
+    want = registers(accel, gyro, 31.0)[1:5]
+    assert np.array_equal(rep.values, want), (rep.values, want)
     assert rep.samples - before >= 100, f"{rep.samples - before} samples in 1 s: the driver reads at >= 100 Hz"
     big = [40.0, -40.0, 0.0]   # beyond +-2 g: the registers saturate as the chip's do
-    chip.imu_sample(big, [0, 0, 20.0], 25.0)
+    chip.imu_sample(big, [20.0, 0, 0], 25.0)
     lock.warm_up(0.02)
-    assert lock.imu().values[:2] == (32767, -32768) and lock.imu().values[6] == 32767
-    # a burst read is never torn: the transactions in 1 s, each of 14 bytes
+    assert lock.imu().values[0] == -32768 and lock.imu().values[3] == 32767
+    # a burst read is never torn: the transactions in 1 s, each of 8 bytes
     n0, b0 = chip.imu_transactions, chip.imu_bytes_read
     lock.warm_up(1.0)
-    assert (chip.imu_bytes_read - b0) == 14 * (chip.imu_transactions - n0) // 2   # SLA+W then SLA+R per read
+    assert (chip.imu_bytes_read - b0) == 8 * (chip.imu_transactions - n0) // 2   # SLA+W then SLA+R per read
 
 
 def test_no_imu_on_the_bus_is_reported_and_refuses_the_adaptive_play(fil_built):
@@ -99,9 +101,9 @@ def test_twin_at_rest_reads_one_g_and_no_rotation(fil_built):
     s, rep = fw.firmware.last_status, fw.firmware.last_imu
     assert s.imu_flags & P.IMU_CALIBRATED
     assert abs(s.roll) < 0.01 and abs(s.roll_rate) < 0.01, s
-    az = rep.values[2] / 16384 * G
+    az = rep.values[1] / 16384 * G
     assert abs(az - G - fw.imu.accel_bias[2]) < 5 * fw.imu.noise.accel_sigma, az   # one noisy sample
-    assert all(abs(v / 65.5 - math.degrees(b)) < 0.5 for v, b in zip(rep.values[4:], fw.imu.gyro_bias))
+    assert abs(rep.values[3] / 65.5 - math.degrees(fw.imu.gyro_bias[0])) < 0.5, (rep.values, fw.imu.gyro_bias)
 
 
 def test_open_loop_with_the_imu_polling_is_bit_identical_and_no_edge_moves(fil_built):

@@ -102,9 +102,9 @@ int main(void)
         uint8_t b;
         uint32_t now = servo_frame();
         if (now != 0xFFFFFFFFUL && app.computed_for != now + 1) {
-            uint16_t out[WS_SERVO_COUNT];
-            ws_app_frame(&app, now + 1, out);
-            if (!servo_set(now + 1, out))
+            ws_app_frame(&app, now + 1, app.pulses);   /* (into app.pulses, which keeps them anyway: no
+                                                           copy on the stack under every other path) */
+            if (!servo_set(now + 1, app.pulses))
                 ws_app_frame_missed(&app);   /* it had begun: counted late, the next is computed now */
         } else if (twi_taken()) {   /* an IMU sample: the roll estimate (ws_adapt.c) */
             ws_app_imu(&app);

@@ -1,6 +1,6 @@
 /* The MPU-6050 on the TWI (I2C, 400 kHz), interrupt-driven: every WS_IMU_PERIOD_MS (from the 1 ms
- * clock's interrupt) one burst read of its 14 data bytes (0x3B-0x48: accel x y z, temp, gyro x y z,
- * big-endian), after the set-up writes of boot (wake, DLPF, full scales) and a WHO_AM_I check.
+ * clock's interrupt) one burst read of the 8 data bytes the roll needs (0x3D-0x44: accel y, accel z,
+ * temp, gyro x, big-endian), after the set-up writes of boot (wake, DLPF, full scales) and a WHO_AM_I check.
  *
  * The bus waits for the chip (the master holds SCL low while TWINT is set), so this handler may run
  * late and costs the servo edges nothing: it never runs with interrupts disabled for longer than its
@@ -15,7 +15,7 @@
 #define TWI_HZ 400000UL
 #define MPU_ADDR 0x68
 #define MPU_WHO_AM_I 0x75
-#define MPU_DATA 0x3B
+#define MPU_DATA WS_IMU_FIRST_REG
 #define GO (_BV(TWINT) | _BV(TWEN) | _BV(TWIE))
 
 /* Set-up writes (register, value), then WHO_AM_I, then the periodic burst. */

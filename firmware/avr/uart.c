@@ -4,13 +4,12 @@
 #include <util/atomic.h>
 #include "board.h"
 
-/* RX_SIZE is a power of two. The main loop takes a received byte within a few ms whatever it does (a
+/* Sizes are powers of two. The main loop takes a received byte within a few ms whatever it does (a
  * servo frame, an UPLOAD chunk): 32 bytes are 2.8 ms of line. The transmit ring holds any one reply
- * (STATUS: 68 bytes with protocol 4); nothing ever waits for it: a reply that does not fit is dropped
- * (STATUS). */
+ * but STATUS (68 bytes with protocol 4), which goes in two parts (ws_app.c); nothing ever waits for it:
+ * a reply that does not fit is dropped (STATUS tx_dropped). */
 #define RX_SIZE 32
-#define TX_SIZE 72
-#define TX_NEXT(i) ((uint8_t)((i) + 1 == TX_SIZE ? 0 : (i) + 1))
+#define TX_SIZE 64
 static volatile uint8_t rx_buf[RX_SIZE], tx_buf[TX_SIZE];
 static volatile uint8_t rx_head, rx_tail, tx_head, tx_tail;
 static volatile uint16_t overruns;
@@ -43,7 +42,7 @@ ISR(USART_UDRE_vect)
         return;
     }
     UDR0 = tx_buf[tx_tail];
-    tx_tail = TX_NEXT(tx_tail);
+    tx_tail = (uint8_t)((tx_tail + 1) & (TX_SIZE - 1));
 }
 
 uint8_t uart_getc(uint8_t *byte)
@@ -62,13 +61,12 @@ uint8_t uart_rx_ready(void)
 
 uint8_t uart_tx_free(void)
 {
-    uint8_t used = (uint8_t)(tx_head >= tx_tail ? tx_head - tx_tail : TX_SIZE - tx_tail + tx_head);
-    return (uint8_t)(TX_SIZE - 1 - used);
+    return (uint8_t)((tx_tail - tx_head - 1) & (TX_SIZE - 1));
 }
 
 void uart_tx_put(uint8_t byte)
 {
-    uint8_t next = TX_NEXT(tx_head);
+    uint8_t next = (uint8_t)((tx_head + 1) & (TX_SIZE - 1));
     if (next == tx_tail)
         return;   /* full: never waited for (the caller checked uart_tx_free() first) */
     tx_buf[tx_head] = byte;

@@ -36,12 +36,12 @@ void ws_imu_update(ws_imu_t *m)
 {
     if (m->samples != 0xFFFFu)
         m->samples++;
-    int32_t acc = ws_atan2_urad(ws_imu_raw(m, 1), ws_imu_raw(m, 2));   /* (A1) roll from accel y, z */
-    int16_t gx = ws_imu_raw(m, 4);
+    int32_t acc = ws_atan2_urad(ws_imu_raw(m, 0), ws_imu_raw(m, 1));   /* (A1) roll from accel y, z */
+    int16_t gx = ws_imu_raw(m, 3);
     if (!(m->flags & WS_IMU_CALIBRATED)) {   /* at rest: the mean gyro is its bias, the mean roll the standing */
         m->acc0_urad += gx;
         m->roll_urad += acc >> WS_IMU_CAL_SHIFT;
-        if (++m->n_cal == (1u << WS_IMU_CAL_SHIFT)) {
+        if (m->samples == (1u << WS_IMU_CAL_SHIFT)) {
             m->bias = (int16_t)(m->acc0_urad >> WS_IMU_CAL_SHIFT);
             m->acc0_urad = m->roll_urad;
             m->roll_urad = 0;

@@ -1,12 +1,13 @@
 /* The IMU's roll estimate and the gyro-adaptive keyframe clock (docs/adapt.md, equations A1-A6).
  * Portable (AVR and host), integer arithmetic only. The MPU-6050 is set to +-500 deg/s and +-2 g and
- * read every WS_IMU_PERIOD_MS (firmware/avr/twi.c); ws_imu_update takes each sample's 14 raw bytes. */
+ * read every WS_IMU_PERIOD_MS (firmware/avr/twi.c); ws_imu_update takes each sample's 8 raw bytes. */
 #ifndef WS_ADAPT_H
 #define WS_ADAPT_H
 #include <stdint.h>
 
 #define WS_IMU_PERIOD_MS 5        /* 200 Hz */
-#define WS_IMU_RAW_LEN 14         /* 0x3B-0x48 */
+#define WS_IMU_FIRST_REG 0x3D      /* the burst: ACCEL_YOUT_H .. GYRO_XOUT_L, what the roll needs */
+#define WS_IMU_RAW_LEN 8          /* 0x3D-0x44: accel y, accel z, temp, gyro x */
 #define WS_IMU_DLPF 3             /* CONFIG DLPF_CFG 3: 44 Hz accel, 42 Hz gyro bandwidth */
 #define WS_IMU_FS_SEL 1           /* +-500 deg/s: 65.5 LSB per deg/s */
 #define WS_IMU_AFS_SEL 0          /* +-2 g: 16384 LSB per g */
@@ -36,9 +37,9 @@ typedef struct {
     int32_t acc0_urad;        /* the standing pose's accelerometer roll; during it the gyro sum */
     int16_t rate;             /* roll rate, mrad/s (A2) */
     int16_t bias;             /* gyro x bias, LSB */
-    uint16_t samples;         /* samples since boot (saturates) */
-    uint8_t n_cal, flags;
-    uint8_t bytes[WS_IMU_RAW_LEN];   /* the last sample as read: 0x3B-0x48, big-endian (the TWI driver
+    uint16_t samples;         /* samples since boot (saturates); the first 2^WS_IMU_CAL_SHIFT calibrate */
+    uint8_t flags;
+    uint8_t bytes[WS_IMU_RAW_LEN];   /* the last sample as read: 0x3D-0x44, big-endian (the TWI driver
                                         fills it; ws_imu_update reads it) */
 } ws_imu_t;
 
@@ -52,7 +53,7 @@ typedef struct {
 void ws_imu_init(ws_imu_t *m);
 /* The sample in m->bytes: calibration, then (A1-A3). */
 void ws_imu_update(ws_imu_t *m);
-int16_t ws_imu_raw(const ws_imu_t *m, uint8_t i);   /* register value i: accel x y z, temp, gyro x y z */
+int16_t ws_imu_raw(const ws_imu_t *m, uint8_t i);   /* register value i: accel y, accel z, temp, gyro x */
 int16_t ws_imu_roll(const ws_imu_t *m);       /* 1e-4 rad */
 int16_t ws_imu_rate(const ws_imu_t *m);       /* 1e-3 rad/s */
 /* atan2(y, x) in urad for x > 0 (|result| < pi/2), the polynomial of (A1). */

@@ -17,13 +17,23 @@ typedef struct {
     uint16_t tx_crc;                       /* CRC of the reply being queued */
     uint8_t last_error, flags;
     uint8_t moving;                        /* the frame last computed was one of a playback */
+    uint8_t tx_tail;                       /* STATUS's second part is still to be sent (ws_app.c) */
     ws_imu_t imu;                          /* the IMU's roll estimate (ws_adapt.h) */
-    ws_adapt_t adapt;                      /* the adaptive clock of the current PLAY */
+    union {   /* calibration mode and playback exclude each other (CALIBRATING, BUSY): one place for both */
+        ws_adapt_t adapt;                  /* the adaptive clock of the last PLAY (reset by CAL_ENTER/EXIT) */
+        struct {
+            uint16_t cal_until;            /* calibration mode: the frame (low 16 bits) it times out at */
+            uint16_t cal_pulse;            /* ... the raw pulse of the servo being jogged */
+            uint8_t cal_servo;             /* ... that servo (WS_SERVO_COUNT: none yet) */
+        };
+    };
 } ws_app_t;
 
+/* The compiled default calibration (gen/ws_config.h); the EEPROM's replaces it when valid. */
 extern const WS_FLASH uint16_t ws_home_pulse[WS_SERVO_COUNT];
 
-/* Home pose for frame 0, then the sequence saved in EEPROM (playing it if its autoplay flag is set). */
+/* The calibration in the EEPROM (else the compiled default), the home pose for frame 0, then the
+ * sequence saved in EEPROM (playing it if its autoplay flag is set). */
 void ws_app_init(ws_app_t *a);
 /* One received byte (and every request it completes); never waits for the transmitter: a reply
  * that does not fit is dropped and counted (STATUS tx_dropped). */
@@ -34,7 +44,7 @@ uint8_t ws_app_poll(ws_app_t *a, uint32_t now_ms);
 /* Pulses for servo frame `frame` (> computed_for), clamped to the limits. Frames skipped since the
  * last one computed are counted late (while playing). */
 void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT]);
-/* An IMU sample arrived in a->imu.bytes (the 14 data bytes read from the MPU-6050). */
+/* An IMU sample arrived in a->imu.bytes (the 8 data bytes read from the MPU-6050, 0x3D-0x44). */
 void ws_app_imu(ws_app_t *a);
 /* The frame just computed could not be armed in time (it had started): counted late. */
 void ws_app_frame_missed(ws_app_t *a);

@@ -22,7 +22,7 @@ void ws_player_init(ws_player_t *pl, const uint16_t home[WS_SERVO_COUNT])
     pl->slot.valid = 0;
     pl->slot.n = 0;
     pl->cycle = 0;
-    pl->t_ms = 0;
+    pl->start_frame = pl->clock_frame = 0;
     pl->adj_ms = 0;
     pl->k = 0;
     copy(pl->hold, home);
@@ -59,7 +59,6 @@ uint32_t ws_player_play(ws_player_t *pl, const ws_store_t *s, const ws_slot_t *s
     pl->cycle = 0;
     pl->start_frame = pl->clock_frame = start_frame;
     pl->clock_ms = 0;
-    pl->t_ms = 0;
     pl->adj_ms = 0;
     copy(pl->start, from);
     uint32_t t = 0;
@@ -89,7 +88,6 @@ static uint8_t run_clock(ws_player_t *pl, uint32_t frame)
     tc += (uint32_t)(int32_t)pl->adj_ms;   /* (A6) adaptive clock; >= the last frame's clock */
     pl->adj_ms = 0;
     uint32_t d = pl->duration_ms;
-    pl->t_ms = (frame - pl->start_frame) * (uint32_t)WS_FRAME_MS;
     pl->clock_frame = frame;
     if (tc >= d) {   /* into a later cycle */
         uint32_t n = d ? tc / d : 1, c = pl->cycle + n;

@@ -14,8 +14,9 @@ typedef struct {
     uint8_t state;
     ws_slot_t slot;                   /* the keyframes being played (the store never overwrites them) */
     uint16_t repeat, cycle;           /* repeat 0: forever; cycle saturates at 65535 */
-    uint32_t start_frame, duration_ms, t_ms;   /* t_ms: since start_frame, for STATUS (wraps at 2^32 ms) */
-    uint32_t clock_frame, clock_ms;   /* the playback clock: frame clock_frame is at clock_ms within `cycle` */
+    uint32_t start_frame, duration_ms;
+    uint32_t clock_frame, clock_ms;   /* the playback clock: frame clock_frame is at clock_ms within `cycle`;
+                                         STATUS time = 20 ms x (clock_frame - start_frame) (wraps at 2^32 ms) */
     uint16_t start[WS_SERVO_COUNT];   /* pose held when PLAY came */
     uint16_t hold[WS_SERVO_COUNT];    /* pose held while not playing */
     uint16_t k;                       /* cursor: segment (keyframe k-1, keyframe k] */

@@ -6,10 +6,11 @@
  * servo frames of that time first, ctl & 0x40 lets the main loop poll (stalled partial frames) first,
  * ctl & 0x20 replaces data and the next byte by the CRC of the bytes since the last SYNC pair (so
  * that mutated frames still reach the request handling). The replies go into a 64-byte ring drained
- * at 115200 baud (11.52 bytes per ms).
+ * at 115200 baud (11.52 bytes per ms); STATUS (68 bytes) goes in two parts (protocol 4).
  *
  * Oracles: ASan/UBSan; every reply a well-formed frame; no reply byte put without room (nothing
- * ever waits for the transmitter); no pulse past its limits; the stored sequence changes only to a
+ * ever waits for the transmitter); no pulse past its limits (in calibration mode the jogged servo's
+ * within 500-2500 us), no limits in force outside what CAL_STORE takes, no playback while calibrating; the stored sequence changes only to a
  * complete upload whose records match its CRC, and the keyframes being played never change; an ACK
  * that says "committed" only for a stored sequence with the request's id, count and seq_crc; and the
  * frames accepted are exactly those of the reference rule (a frame starts at a SYNC pair, its bytes
@@ -67,22 +68,35 @@ static void on_put(void)
     }
 }
 
+/* Every reply a well-formed frame; the last may be a STATUS whose second part is still to come
+ * (protocol 4: app.tx_tail), only the first part of one and nothing after it. Bytes put since the last
+ * call count into the modelled ring; those of an unfinished STATUS stay in host_tx to be checked whole. */
+static unsigned tx_counted;
+
 static void check_replies(void)
 {
     unsigned i = 0;
     while (i < host_tx_len) {
-        if (host_tx_len - i < WS_FRAME_OVERHEAD || host_tx[i] != WS_SYNC0 || host_tx[i + 1] != WS_SYNC1)
+        if (host_tx_len - i < WS_HEADER_LEN || host_tx[i] != WS_SYNC0 || host_tx[i + 1] != WS_SYNC1)
             abort();
         uint8_t len = host_tx[i + 5];
-        if (host_tx_len - i < (unsigned)WS_FRAME_OVERHEAD + len)
-            abort();
+        if (host_tx_len - i < (unsigned)WS_FRAME_OVERHEAD + len) {
+            if (!app.tx_tail || host_tx[i + 3] != WS_MSG_STATUS_REPLY || len != WS_STATUS_LEN ||
+                host_tx_len - i != WS_HEADER_LEN + 51u)
+                abort();
+            break;
+        }
+        if (i + WS_FRAME_OVERHEAD + len == host_tx_len && app.tx_tail)
+            abort();   /* a STATUS pending, but no part of it is here */
         uint16_t crc = ws_crc16(WS_CRC_INIT, host_tx + i + 2, 4 + len);
         if (crc != (host_tx[i + 6 + len] | host_tx[i + 7 + len] << 8))
             abort();
         i += WS_FRAME_OVERHEAD + len;
     }
-    tx_pending += host_tx_len;
-    host_tx_len = 0;
+    tx_pending += host_tx_len - tx_counted;
+    memmove(host_tx, host_tx + i, host_tx_len - i);   /* the unfinished STATUS, if any */
+    host_tx_len -= i;
+    tx_counted = host_tx_len;
     hook_scan = 0;
 }
 
@@ -98,14 +112,54 @@ static void tx_drain(unsigned dms)
     host_tx_room = (long)(TX_RING - tx_pending);
 }
 
+/* The IMU (protocol 4): a sample every WS_IMU_PERIOD_MS, its registers made from the byte arriving
+ * (0: a chip at rest, which calibrates), so that the roll estimate and the adaptive clock see
+ * anything; the adaptive clock may only slow the playback: a step in [0, 20] ms, the correction
+ * never positive and never growing. */
+static uint32_t imu_ms, last_start;
+static int32_t last_correction;
+
+static void imu_until(uint32_t ms, uint8_t byte)
+{
+    for (; imu_ms + WS_IMU_PERIOD_MS <= ms; imu_ms += WS_IMU_PERIOD_MS) {
+        for (uint8_t i = 0; i < WS_IMU_RAW_LEN; i++)
+            app.imu.bytes[i] = (uint8_t)(byte * (i + 1));
+        ws_app_imu(&app);
+    }
+}
+
+static void check_adapt(void)
+{
+    if (app.flags & WS_FLAG_CALIBRATING)
+        return;   /* (calibration mode's state shares those bytes) */
+    if (app.player.start_frame != last_start) {   /* a new PLAY: its correction starts at 0 */
+        last_start = app.player.start_frame;
+        last_correction = 0;
+    }
+    if ((app.adapt.on & ~(WS_ADAPT_ON | WS_ADAPT_PAUSED)) || (!app.adapt.on && app.adapt.correction_ms) ||
+        app.player.adj_ms > 0 || app.player.adj_ms < -WS_FRAME_MS || app.adapt.correction_ms > 0 ||
+        (app.adapt.on && app.adapt.correction_ms > last_correction))
+        abort();
+    last_correction = app.adapt.correction_ms;
+}
+
 static void frames_until(uint32_t ms, uint32_t *frame)
 {
     for (; *frame * WS_FRAME_MS <= ms; (*frame)++) {
         uint16_t out[WS_SERVO_COUNT];
         ws_app_frame(&app, *frame, out);
-        for (int j = 0; j < WS_SERVO_COUNT; j++)
-            if (out[j] < ws_pulse_min[j] || out[j] > ws_pulse_max[j])
+        uint8_t cal = (app.flags & WS_FLAG_CALIBRATING) ? app.cal_servo : WS_SERVO_COUNT;
+        for (int j = 0; j < WS_SERVO_COUNT; j++) {
+            if (j == cal ? out[j] < WS_CAL_PULSE_LOW || out[j] > WS_CAL_PULSE_HIGH   /* the jogged one */
+                         : out[j] < ws_pulse_min[j] || out[j] > ws_pulse_max[j])
                 abort();
+            if (ws_pulse_min[j] < WS_CAL_PULSE_LOW || ws_pulse_max[j] > WS_CAL_PULSE_HIGH ||
+                ws_pulse_max[j] - ws_pulse_min[j] > WS_CAL_RANGE_MAX)
+                abort();   /* limits in force the firmware would never take */
+        }
+        if (app.player.state == WS_STATE_PLAYING && (app.flags & WS_FLAG_CALIBRATING))
+            abort();   /* playback while calibrating */
+        check_adapt();
     }
 }
 
@@ -161,6 +215,7 @@ static void step(uint8_t ctl, uint8_t byte, uint32_t *ms, uint32_t *frame)
     unsigned dms = ctl & 0x1F;
     *ms += dms;
     tx_drain(dms);
+    imu_until(*ms, byte);
     if (ctl & 0x80)
         frames_until(*ms, frame);
     ws_slot_t active = app.store.active, playing = app.player.slot;
@@ -186,7 +241,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         size -= 1 + sizeof host_eeprom;
     }
     memset(&app, 0, sizeof app);
-    host_tx_len = hook_scan = tx_pending = tx_credit = 0;
+    host_tx_len = hook_scan = tx_pending = tx_credit = tx_counted = 0;
+    imu_ms = last_start = 0;
+    last_correction = 0;
     host_tx_room = TX_RING;   /* >= 0: the modelled ring, never "unlimited" */
     host_tx_hook = on_put;
     ws_app_init(&app);
