@@ -137,3 +137,57 @@ def test_open_loop_with_the_imu_polling_is_bit_identical_and_no_edge_moves(fil_b
     assert s.late_edges == 0 and s.correction_ms == 0 and not s.imu_flags & P.IMU_ADAPTING
     assert abs(s.roll) < 0.5 and s.imu_flags & P.IMU_CALIBRATED
     assert F_CPU == 16_000_000
+
+
+def test_adaptive_clock_constant_is_the_lips_natural_frequency():
+    """(A4)'s omega = sqrt(g / z_c) with z_c = the hip height of config/lip_paper.yaml's mapping: one source."""
+    import re
+
+    from watschel_lip.config import load_config
+    header = (FIRMWARE / "core" / "ws_adapt.h").read_text()
+    milli = int(re.search(r"#define WS_ADAPT_OMEGA_MILLI (\d+)L", header).group(1))
+    assert milli == round(1000 * math.sqrt(G / load_config().hip_z)), milli
+
+
+def test_adaptive_clock_survives_the_sideways_pull_the_open_loop_falls_to(fil_built):
+    """The robustness set's "pull -0.6 N" (a constant sideways force on the hip bar, like the paper's servo
+    cables, Fig. 11): the open loop falls, the gyro-adaptive clock waits out the lean and does not. Nominal:
+    the adaptive clock changes nothing (its correction 0, the same distance)."""
+    from watschel_sim.fil_robustness import CASES, run_case
+    case = {c.name: c for c in CASES}["pull -0.6 N"]
+    open_loop, adaptive = run_case(case, adapt=False), run_case(case, adapt=True)
+    print(open_loop, adaptive, sep="\n")
+    assert open_loop["fell"] and not adaptive["fell"], (open_loop, adaptive)
+    assert adaptive["correction_ms"] < 0 and open_loop["correction_ms"] == 0
+    nominal = CASES[0]
+    a, o = run_case(nominal, adapt=True), run_case(nominal, adapt=False)
+    assert a["correction_ms"] == 0 and a["distance_m"] == o["distance_m"] and not a["fell"]
+
+
+def test_cli_walk_gyro_adapt(fil_built, tmp_path):
+    import json
+    import sys
+    out = tmp_path / "walk"
+    r = subprocess.run([sys.executable, "-m", "watschel_sim.cli", "walk", "--firmware", "--gyro-adapt", "--duration",
+                        "1", "--no-video", "--no-plots", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["target_source"] == "firmware" and s["gyro_adapt"] is True and s["clock_correction_ms"] <= 0
+    r = subprocess.run([sys.executable, "-m", "watschel_sim.cli", "walk", "--gyro-adapt", "--no-video",
+                        "--out", str(tmp_path / "x")], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--gyro-adapt" in r.stderr and "--firmware" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "watschel_sim.cli", "fil-robustness", "--cases", "nominal,moon",
+                        "--out", str(tmp_path / "y")], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--cases" in r.stderr and "moon" in r.stderr
+
+
+def test_cli_fil_robustness_writes_table_and_plot(fil_built, tmp_path):
+    import json
+    import sys
+    out = tmp_path / "rob"
+    r = subprocess.run([sys.executable, "-m", "watschel_sim.cli", "fil-robustness", "--cases", "nominal",
+                        "--duration", "1", "--quiet", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rows = json.loads((out / "rows.json").read_text())["rows"]
+    assert [(x["case"], x["adaptive"]) for x in rows] == [("nominal", False), ("nominal", True)]
+    assert "| nominal | no |" in (out / "table.md").read_text() and (out / "robustness.png").stat().st_size > 1000

@@ -71,21 +71,25 @@ void ws_adapt_start(ws_adapt_t *a, uint8_t on)
 
 uint8_t ws_adapt_frame(ws_adapt_t *a, const ws_imu_t *m)
 {
-    int32_t roll = m->roll_urad, r = iabs32(roll);
-    if (r >= WS_ADAPT_PAUSE_URAD)          /* (A5) the fall guard, with hysteresis */
+    int32_t phi = m->roll_urad / 1000;                       /* mrad */
+    phi = phi > 20000 ? 20000 : phi < -20000 ? -20000 : phi;
+    uint8_t away = phi && m->rate && (phi > 0) == (m->rate > 0);   /* rolling away from upright */
+    int32_t r = iabs32(phi);
+    if (away && r >= WS_ADAPT_PAUSE_MRAD)          /* (A5) the fall guard: wait ... */
         a->on |= WS_ADAPT_PAUSED;
-    else if (r <= WS_ADAPT_RESUME_URAD)
+    else if (!away || r <= WS_ADAPT_RESUME_MRAD)   /* ... until the roll turns back */
         a->on &= (uint8_t)~WS_ADAPT_PAUSED;
     uint8_t step = WS_FRAME_MS;
     if (a->on & WS_ADAPT_PAUSED) {
         step = 0;
-    } else {
-        /* (A4) rolling away from upright (roll and rate of one sign): the clock slows by the product */
-        int32_t away = (roll / 1000) * m->rate;   /* mrad x mrad/s */
-        if (away > 0) {
-            int32_t slow = away * WS_FRAME_MS / (WS_ADAPT_K_URAD2 / 1000);
-            step = slow >= WS_FRAME_MS ? 0 : (uint8_t)(WS_FRAME_MS - slow);
-        }
+    } else if (away) {   /* (A4) outside the normal sway, the clock slows as the LIP's orbit grows */
+        int32_t v = (int32_t)m->rate * 1000 / WS_ADAPT_OMEGA_MILLI;   /* roll rate / omega, mrad */
+        int32_t e = phi * phi + v * v;                               /* mrad^2 */
+        const int32_t e0 = WS_ADAPT_R0_MRAD * WS_ADAPT_R0_MRAD, e1 = WS_ADAPT_R1_MRAD * WS_ADAPT_R1_MRAD;
+        if (e >= e1)
+            step = 0;
+        else if (e > e0)
+            step = (uint8_t)(WS_FRAME_MS - (e - e0) * WS_FRAME_MS / (e1 - e0));
     }
     a->correction_ms -= WS_FRAME_MS - step;   /* (A6) */
     return step;

@@ -20,10 +20,23 @@
 /* one gyro LSB in rad/s x 1e-3 x 2^16: 266.4624 urad/s -> 17.463 */
 #define WS_IMU_RATE_Q16 17463L
 
-/* The adaptive law's parameters (A4-A6), docs/adapt.md. */
-#define WS_ADAPT_PAUSE_URAD 200000L   /* |roll| above 0.20 rad: the keyframe clock stops (A5) */
-#define WS_ADAPT_RESUME_URAD 120000L  /* ... and runs again below 0.12 rad */
-#define WS_ADAPT_K_URAD2 400000L      /* roll x roll rate (urad x mrad/s / 1000) at which the clock stops (A4) */
+/* The adaptive law's parameters (A4-A6), docs/adapt.md (#ifndef: a build may try others with -D). */
+#ifndef WS_ADAPT_OMEGA_MILLI
+#define WS_ADAPT_OMEGA_MILLI 11072L   /* (A4) LIP natural frequency sqrt(g / z_c), 1e-3 rad/s, g = 9.80665: z_c = the hip height
+                                         0.08 m of config/lip_paper.yaml's mapping (tests/test_imu.py checks it) */
+#endif
+#ifndef WS_ADAPT_R0_MRAD
+#define WS_ADAPT_R0_MRAD 200L         /* (A4) the normal sway: sqrt(phi^2 + (phi_dot / omega)^2) up to this: no change */
+#endif
+#ifndef WS_ADAPT_R1_MRAD
+#define WS_ADAPT_R1_MRAD 350L         /* ... the clock stops at this while the roll grows */
+#endif
+#ifndef WS_ADAPT_PAUSE_MRAD
+#define WS_ADAPT_PAUSE_MRAD 150L      /* (A5) |roll| above this while it grows: the keyframe clock stops ... */
+#endif
+#ifndef WS_ADAPT_RESUME_MRAD
+#define WS_ADAPT_RESUME_MRAD 120L     /* ... until the roll turns back, or falls below this */
+#endif
 
 /* STATUS imu flags */
 #define WS_IMU_FOUND 0x01         /* WHO_AM_I read 0x68 and the set-up writes were ACKed */

@@ -2,6 +2,8 @@
 
     watschel-sim render --gait paper --profile sim --out run.mp4 --png run.png
     watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json] [--firmware]
+                      [--gyro-adapt]
+    watschel-sim fil-robustness [--duration 5] [--cases A,B] [--out DIR] [--json]   (firmware in the loop)
     watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
     watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
@@ -166,6 +168,8 @@ def _servo(args):
 def cmd_walk(args) -> int:
     gait = _gait(args)
     writable_dir(args.out, "--out")
+    if args.gyro_adapt and not args.firmware:
+        raise bad("--gyro-adapt", "needs --firmware (the adaptive clock runs in the firmware)")
     if args.firmware:
         try:
             firmware_files()   # the ELF and the lockstep library, before anything runs
@@ -186,7 +190,7 @@ def cmd_walk(args) -> int:
     except ValueError as e:
         raise bad("--cycles" if duration is None else "--duration", e) from None
     result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle,
-                  servo=servo, targets="firmware" if args.firmware else "frames")
+                  servo=servo, targets="firmware" if args.firmware else "frames", gyro_adapt=args.gyro_adapt)
     files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video)
     s = summary(result)
     if args.json:
@@ -215,10 +219,51 @@ def add_walk(sub) -> None:
     p.add_argument("--firmware", action="store_true",
                    help="the real firmware drives the servos: its ELF on an emulated ATmega328P in lockstep "
                         "(docs/sim.md; build it with `make -C firmware fil`); summary.json target_source")
+    p.add_argument("--gyro-adapt", action="store_true",
+                   help="with --firmware: PLAY with the firmware's gyro-adaptive keyframe clock (docs/adapt.md; "
+                        "hand-over edge); summary.json gyro_adapt, clock_correction_ms")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (no OpenGL needed)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=cmd_walk)
+
+
+# ---------------------------------------------------------------------- fil-robustness
+def cmd_fil_robustness(args) -> int:
+    writable_dir(args.out, "--out")
+    try:
+        firmware_files()
+    except FirmwareMissing as e:
+        raise bad("--firmware", e) from None
+    from .fil_robustness import CASES, run_set, table, totals, write_set
+
+    cases = CASES
+    if args.cases:
+        names = {c.name: c for c in CASES}
+        unknown = [n for n in args.cases.split(",") if n not in names]
+        if unknown:
+            raise bad("--cases", f"unknown case {unknown[0]!r}; one of {', '.join(names)}")
+        cases = tuple(names[n] for n in args.cases.split(","))
+    rows = run_set(cases, duration=args.duration, progress=not args.quiet)
+    files = write_set(rows, args.out)
+    if args.json:
+        print(json.dumps({"rows": rows, "totals": totals(rows)}, indent=2))
+    else:
+        print(table(rows))
+        print(f"report: {args.out} ({', '.join(sorted(os.path.basename(str(f)) for f in files.values()))})")
+    return 0
+
+
+def add_fil_robustness(sub) -> None:
+    p = sub.add_parser("fil-robustness", help="firmware in the loop: open loop vs the gyro-adaptive clock over "
+                                              "servo speed, friction, pushes, slopes and sideways pulls (table + PNG)")
+    p.add_argument("--duration", type=option(low=0, low_open=True, high=60, unit="s"), default=5.0,
+                   help="episode length in s (default 5, the paper's)")
+    p.add_argument("--cases", default="", help="comma-separated case names (default: all of fil_robustness.CASES)")
+    p.add_argument("--out", default="out/fil_robustness", help="report folder (table.md, rows.json, robustness.png)")
+    p.add_argument("--json", action="store_true", help="print the rows and totals as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_fil_robustness)
 
 
 # ---------------------------------------------------------------------- tune
@@ -536,7 +581,7 @@ def add_replay(sub) -> None:
     p.set_defaults(func=cmd_replay)
 
 
-SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_identify, add_replay]
+SUBCOMMANDS = [add_render, add_walk, add_fil_robustness, add_tune, add_feet, add_sweep_speed, add_identify, add_replay]
 
 
 def build_parser() -> argparse.ArgumentParser:

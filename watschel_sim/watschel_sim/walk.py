@@ -198,25 +198,41 @@ def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_o
 def walk(gait="paper", profile: str = "sim", foot: str | None = None, cycles: int | None = None,
          duration: float | None = None, settle: float = 0.5, twin: Twin | None = None,
          perturbation: Perturbation | None = None, compare: bool = True, servo: ServoModel | None = None,
-         targets: str = "frames") -> WalkResult:
+         targets: str = "frames", gyro_adapt: bool = False) -> WalkResult:
     """One walking episode and its metrics (and, with compare, the LIP reference and comparison).
 
     servo: the servo model of the twin built here (default load_servo(); ignored with `twin`).
     targets: where that twin's servo targets come from (Twin's `targets`: "firmware" runs the chip).
+    gyro_adapt: the firmware plays with its gyro-adaptive clock (docs/adapt.md; needs targets="firmware"
+    or a firmware twin), hand-over "edge" (the chip at the physics' time); metrics then hold the clock's
+    correction (STATUS) as `clock_correction_ms`.
     """
     g = gait if isinstance(gait, Gait) else load_gait(gait_path(gait))
     g.durations(profile)
     plan_episode(g, profile, cycles, duration, settle if duration is None else 0.0)  # bad input fails before a twin
     if twin is None:
         twin = perturbed_twin(foot, perturbation, targets=targets, servo=servo)
+    if gyro_adapt:
+        if twin.firmware is None:
+            raise ValueError("gyro_adapt needs the firmware in the loop (targets='firmware')")
+        twin.firmware.handover = "edge"   # the IMU read when it is sampled (a "frame" lead reads it 20 ms late)
+        twin.gyro_adapt = True
     poses = g.joint_poses(twin.geometry)
     run, names, key_times = play_gait(twin, g, profile, cycles=cycles, duration=duration,
                                       settle=settle if duration is None else 0.0, poses=poses)
+    correction = None
+    if twin.firmware is not None and twin.gyro_adapt:
+        twin.firmware.ask()
+        twin.advance(0.05)   # STATUS's reply (after the recorded run)
+        correction = int(twin.firmware.last_status.correction_ms)
     z0 = standing_height(run, float(key_times[0]))
     result = WalkResult(run=run, gait=g, profile=profile, foot=twin.foot, names=names, key_times=key_times,
                         cycle_starts=cycle_start_times(g, profile, names), standing_com_z=z0,
                         perturbation=perturbation or Perturbation(), key_angles=np.array([poses[n] for n in names]))
     result.metrics = walk_metrics(result)
+    result.metrics["gyro_adapt"] = bool(twin.gyro_adapt)
+    if correction is not None:
+        result.metrics["clock_correction_ms"] = correction
     if compare:
         compare_with_lip(result)
     return result
