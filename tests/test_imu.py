@@ -153,12 +153,20 @@ def test_adaptive_clock_survives_the_sideways_pull_the_open_loop_falls_to(fil_bu
     """The robustness set's "pull -0.6 N" (a constant sideways force on the hip bar, like the paper's servo
     cables, Fig. 11): the open loop falls, the gyro-adaptive clock waits out the lean and does not. Nominal:
     the adaptive clock changes nothing (its correction 0, the same distance)."""
-    from watschel_sim.fil_robustness import CASES, run_case
+    from watschel_sim.fil_robustness import CASES, case_twin, run_case
     case = {c.name: c for c in CASES}["pull -0.6 N"]
-    open_loop, adaptive = run_case(case, adapt=False), run_case(case, adapt=True)
-    print(open_loop, adaptive, sep="\n")
-    assert open_loop["fell"] and not adaptive["fell"], (open_loop, adaptive)
-    assert adaptive["correction_ms"] < 0 and open_loop["correction_ms"] == 0
+    open_loop = run_case(case, adapt=False)
+    twin = case_twin(case, adapt=True)
+    r = walk("paper", "sim", duration=EPISODE_S, compare=False, twin=twin, gyro_adapt=True)
+    print(open_loop, r.metrics["fell"], r.metrics["clock_correction_ms"], sep="\n")
+    assert open_loop["fell"] and not r.run.fell, (open_loop, r.metrics["message"])
+    assert r.metrics["clock_correction_ms"] < 0 and open_loop["correction_ms"] == 0
+    # the clock waited, the servo edges did not move: every D8 rise on the 20 ms grid, each pin as the one before falls
+    rises, w = twin.firmware.edges()
+    d8 = rises[:, 0] - rises[0, 0]
+    assert np.abs(d8 - np.arange(len(d8)) * twin.firmware.frame_cycles).max() == 0
+    assert np.abs(rises[:, 1:] - (rises[:, :-1] + w[:, :-1])).max() == 0
+    assert twin.firmware.last_status.late_edges == 0 and twin.firmware.last_status.imu_flags & P.IMU_ADAPTING
     nominal = CASES[0]
     a, o = run_case(nominal, adapt=True), run_case(nominal, adapt=False)
     assert a["correction_ms"] == 0 and a["distance_m"] == o["distance_m"] and not a["fell"]

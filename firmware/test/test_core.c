@@ -803,6 +803,95 @@ static void test_calibration(void)
     reset_app();
 }
 
+/* The roll estimate and the adaptive clock (docs/adapt.md A1-A6) on made-up samples. */
+static void imu_sample(ws_imu_t *m, int16_t ay, int16_t az, int16_t gx)
+{
+    const int16_t v[4] = {ay, az, 0, gx};
+    for (int i = 0; i < 4; i++) {
+        m->bytes[2 * i] = (uint8_t)((uint16_t)v[i] >> 8);
+        m->bytes[2 * i + 1] = (uint8_t)v[i];
+    }
+    ws_imu_update(m);
+}
+
+static void test_adapt(void)
+{
+    ws_imu_t m;
+    ws_adapt_t a;
+    ws_imu_init(&m);
+    CHECK(ws_atan2_urad(0, 16384) == 0 && labs(ws_atan2_urad(16384, 16384) - 785398) < 4000);
+    CHECK(labs(ws_atan2_urad(16384, 0x7FFF) - 463648) < 4000 && labs(ws_atan2_urad(-0x7FFF, 100) + 1567745) < 4000);
+    for (int k = 0; k < 128; k++)   /* at rest, 0.1 rad standing roll, gyro bias 100 LSB */
+        imu_sample(&m, 1636, 16302, 100);
+    CHECK((m.flags & WS_IMU_CALIBRATED) && m.bias == 100 && m.roll_urad == 0 && ws_imu_rate(&m) == 0);
+    for (int k = 0; k < 200; k++)
+        imu_sample(&m, 1636, 16302, 100);
+    CHECK(labs(m.roll_urad) < 100 && ws_imu_roll(&m) == 0);
+    imu_sample(&m, 1636, 16302, 100 + 655);   /* 10 deg/s = 174.5 mrad/s */
+    CHECK(ws_imu_rate(&m) == 174);
+    /* the clock: inside the normal sway nothing changes, even rolling away */
+    ws_adapt_start(&a, 1);
+    m.roll_urad = 100000;
+    m.rate = 1000;   /* r = sqrt(0.1^2 + (1.0 / 11.072)^2) = 0.135 rad < R0 */
+    CHECK(ws_adapt_frame(&a, &m) == WS_FRAME_MS && a.correction_ms == 0);
+    m.rate = 3000;   /* r = 0.296 rad, between R0 0.20 and R1 0.35: slower */
+    uint8_t st = ws_adapt_frame(&a, &m);
+    CHECK(st > 0 && st < WS_FRAME_MS && a.correction_ms == st - WS_FRAME_MS);
+    m.rate = -3000;   /* the same orbit coming back: full speed */
+    CHECK(ws_adapt_frame(&a, &m) == WS_FRAME_MS);
+    m.rate = 5000;    /* r = 0.46 rad > R1, rolling away: stopped */
+    CHECK(ws_adapt_frame(&a, &m) == 0 && !(a.on & WS_ADAPT_PAUSED));
+    m.roll_urad = 160000;   /* (A5) past 0.15 rad rolling away: paused, also once it slows */
+    m.rate = 10;
+    CHECK(ws_adapt_frame(&a, &m) == 0 && (a.on & WS_ADAPT_PAUSED));
+    m.roll_urad = 140000;   /* between 0.12 and 0.15 rad, still away: stays paused */
+    CHECK(ws_adapt_frame(&a, &m) == 0 && (a.on & WS_ADAPT_PAUSED));
+    m.rate = -10;           /* it turns back: runs again */
+    CHECK(ws_adapt_frame(&a, &m) == WS_FRAME_MS && !(a.on & WS_ADAPT_PAUSED));
+    m.roll_urad = -160000;  /* the other side, mirrored */
+    m.rate = -10;
+    CHECK(ws_adapt_frame(&a, &m) == 0 && (a.on & WS_ADAPT_PAUSED));
+    CHECK(a.correction_ms == (int32_t)st - WS_FRAME_MS - 4 * WS_FRAME_MS);
+    ws_adapt_start(&a, 0);
+    CHECK(a.on == 0 && a.correction_ms == 0);
+
+    /* through the app: an adaptive PLAY is refused without a calibrated IMU, taken with one; the
+     * paused clock holds the pose; calibration mode afterwards leaves no correction behind */
+    uint8_t rep[64], pl[5];
+    reset_app();
+    make_seq(4, 100, 100);
+    CHECK(upload(3, seq, 4, rep) == WS_MSG_ACK);
+    wr16(pl, 3);
+    wr16(pl + 2, 1);
+    pl[4] = WS_PLAY_ADAPT;
+    CHECK(request(WS_MSG_PLAY, pl, 5, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_NO_IMU);
+    pl[4] = 0x02;
+    CHECK(request(WS_MSG_PLAY, pl, 5, rep, NULL) == WS_MSG_NAK && rep[1] == WS_ERR_BAD_ARGUMENT);
+    for (int k = 0; k < 128; k++) {
+        imu_sample(&app.imu, 0, 16384, 0);
+        app.imu.flags |= WS_IMU_FOUND;
+    }
+    pl[4] = WS_PLAY_ADAPT;
+    CHECK(request(WS_MSG_PLAY, pl, 5, rep, NULL) == WS_MSG_ACK && app.adapt.on == WS_ADAPT_ON);
+    uint16_t out[4], first[4];
+    ws_app_frame(&app, app.computed_for + 1, out);
+    app.imu.roll_urad = 300000;   /* leaning far out and still going: the clock stops */
+    app.imu.rate = 100;
+    ws_app_frame(&app, app.computed_for + 1, first);
+    for (int k = 0; k < 10; k++) {
+        ws_app_frame(&app, app.computed_for + 1, out);
+        CHECK(!memcmp(out, first, sizeof out));
+    }
+    CHECK(request(WS_MSG_STATUS, NULL, 0, rep, NULL) == WS_MSG_STATUS_REPLY);
+    CHECK(rep[59] == (WS_IMU_FOUND | WS_IMU_CALIBRATED | WS_IMU_ADAPTING | WS_IMU_PAUSED));
+    CHECK((int32_t)rd32(rep + 55) == -11 * WS_FRAME_MS && (int16_t)rd16(rep + 51) == 3000);
+    CHECK(request(WS_MSG_STOP, NULL, 0, rep, NULL) == WS_MSG_ACK);
+    CHECK(request(WS_MSG_CAL_ENTER, NULL, 0, rep, NULL) == WS_MSG_ACK);
+    CHECK(request(WS_MSG_CAL_EXIT, NULL, 0, rep, NULL) == WS_MSG_ACK);
+    CHECK(request(WS_MSG_STATUS, NULL, 0, rep, NULL) == WS_MSG_STATUS_REPLY);
+    CHECK(rd32(rep + 55) == 0 && rep[59] == (WS_IMU_FOUND | WS_IMU_CALIBRATED));
+}
+
 int main(void)
 {
     test_crc();
@@ -819,6 +908,7 @@ int main(void)
     test_no_false_commit();
     test_eeprom();
     test_calibration();
+    test_adapt();
     printf("%d checks, %d failures\n", checks, failures);
     return failures != 0;
 }
