@@ -26,6 +26,11 @@ def test_cli_against_the_chip(chip, servos):
     assert r.returncode == 0 and "playing sequence" in r.stdout, r.stderr
     r = cli("status")
     assert r.returncode == 0 and "stored:" in r.stdout
+    assert "imu: not found" in r.stdout and "clock: open loop" in r.stdout   # avr_sim has no MPU-6050 on its TWI
+    r = cli("play", "--seq-id", r.stdout.split("stored: ")[1].split()[0], "--gyro-adapt")
+    assert r.returncode == 1 and "NO_IMU" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    r = cli("status", "--gyro-adapt")
+    assert r.returncode == 2 and "--gyro-adapt" in r.stderr
     assert cli("stop").returncode == 0
     r = cli("play")
     assert r.returncode == 2 and "--seq-id" in r.stderr

@@ -27,7 +27,7 @@ uint32_t servo_frame(void);                /* frame being output now (0 = the fi
 uint8_t servo_set(uint32_t frame, const uint16_t pulse_us[WS_SERVO_COUNT]);
 uint16_t servo_late_edges(void);          /* edges written late (never expected) */
 
-/* The MPU-6050's set-up, then a burst read of its 14 data bytes into buf every WS_IMU_PERIOD_MS. */
+/* The MPU-6050's set-up, then a burst read of its 8 data bytes 0x3D-0x44 into buf every WS_IMU_PERIOD_MS. */
 void twi_init(volatile uint8_t *buf);
 void twi_tick(void);                      /* from the 1 ms clock interrupt */
 uint8_t twi_ready(void);                  /* a sample in buf waits for the main loop */

@@ -331,8 +331,10 @@ class Bridge:
             raise BridgeError(f"STATUS answered with message 0x{f.type:02x}")
         return P.Status.decode(f.payload)
 
-    def play(self, seq_id: int, repeat: int = 1) -> PlayAck:
-        f = self._ack(self.request(P.Msg.PLAY, P.encode_play(seq_id, repeat)), P.Msg.PLAY, P.ACK_PLAY_LEN)
+    def play(self, seq_id: int, repeat: int = 1, adapt: bool = False) -> PlayAck:
+        """PLAY the stored sequence; adapt: on the firmware's gyro-adaptive clock (docs/adapt.md; NAK NO_IMU
+        without a calibrated IMU)."""
+        f = self._ack(self.request(P.Msg.PLAY, P.encode_play(seq_id, repeat, adapt)), P.Msg.PLAY, P.ACK_PLAY_LEN)
         start, duration = np.frombuffer(f[1:], dtype="<u4")
         return PlayAck(seq_id, int(start), int(duration))
 

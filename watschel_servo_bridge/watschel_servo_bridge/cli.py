@@ -68,6 +68,8 @@ def parser(max_keyframes: int) -> argparse.ArgumentParser:
     ap.add_argument("--repeat", type=option(integer=True, low=0, high=0xFFFF), default=1,
                     help="playbacks, 0 = forever (save: at boot)")
     ap.add_argument("--no-autoplay", action="store_true", help="save: do not play at boot")
+    ap.add_argument("--gyro-adapt", action="store_true",
+                    help="play: on the firmware's gyro-adaptive keyframe clock (needs its IMU; docs/adapt.md)")
     ap.add_argument("--servos", help="calibrate: the servos.yaml to start from and write (default: config/servos.yaml)")
     ap.add_argument("--yes", action="store_true", help="calibrate: take the standing pose check as confirmed")
     return ap
@@ -95,6 +97,12 @@ def print_status(s: P.Status) -> None:
           f"{s.garbage}  naks: {s.naks}  last error: {err}  late frames: {s.late_frames}  "
           f"rx overruns: {s.rx_overruns}  replies dropped: {s.tx_dropped}  stack free: {s.stack_free} B  "
           f"eeprom: {'yes' if s.flags & P.FLAG_EEPROM else 'no'}{' (autoplay)' if s.flags & P.FLAG_AUTOPLAY else ''}")
+    imu = ("not found" if not s.imu_flags & P.IMU_FOUND else
+           "calibrating" if not s.imu_flags & P.IMU_CALIBRATED else "ok")
+    clock = ("adaptive" + (", paused" if s.imu_flags & P.IMU_PAUSED else "")
+             if s.imu_flags & P.IMU_ADAPTING else "open loop")
+    print(f"imu: {imu}  roll: {s.roll:+.4f} rad  roll rate: {s.roll_rate:+.3f} rad/s  clock: {clock}  "
+          f"correction: {s.correction_ms} ms")
 
 
 def run(args, seq) -> None:
@@ -111,9 +119,9 @@ def run(args, seq) -> None:
             print(f"uploaded sequence {sid}: {len(seq)} keyframes, {seq.duration:.3f} s")
         elif args.command == "play":
             sid = b.upload(seq, args.seq_id) if seq is not None else args.seq_id
-            ack = b.play(sid, args.repeat)
+            ack = b.play(sid, args.repeat, adapt=args.gyro_adapt)
             print(f"playing sequence {sid}: {ack.duration_ms} ms x {args.repeat or 'forever'}, "
-                  f"from servo frame {ack.start_frame}")
+                  f"from servo frame {ack.start_frame}{' (gyro-adaptive clock)' if args.gyro_adapt else ''}")
         elif args.command == "stop":
             print(f"stopped; holding the pose of frame {b.stop()}")
         elif args.command == "status":
@@ -205,6 +213,8 @@ def main(argv=None) -> int:
         ap.error("upload needs --gait")
     if args.command == "play" and not args.gait and args.seq_id is None:
         ap.error("play needs --gait (upload and play) or --seq-id (the stored sequence)")
+    if args.gyro_adapt and args.command != "play":
+        ap.error("argument --gyro-adapt: only with play")
     try:
         seq = load_sequence(args, cap) if args.gait and args.command in ("upload", "play") else None
     except SequenceError as e:   # too many keyframes: a bad number, before anything was built
