@@ -15,8 +15,12 @@ and rounding, held for its 20 ms (watschel_core.frames.FramePlayback, docs/frame
 targets="continuous" they get `KeyframeSequence.sample(t)` every step instead (for comparison).
 The servo model (`Twin.servo`, watschel_sim.model.ServoModel) then delays the pulse by its latency,
 ignores changes within its deadband, limits the set point's speed, and its actuator's gain, damping
-and torque limit act on the joint. Stepping runs in C (mujoco.rollout) in chunks, so a run is fast
-and a fall or blow-up ends it early.
+and torque limit act on the joint. That command path is open loop: `Twin._command` computes it for any
+number of steps without the physics. Stepping (`stepping`) runs in C (mujoco.rollout) in chunks, so a
+run is fast and a fall or blow-up ends it early; stepping="python" calls mj_step from Python every step
+with the same controls (the reference path, equal to the chunked one bit for bit, tests/test_batch.py)
+and is the closed-loop path: `advance(seconds, feedback=f)` lets f change every step's actuator controls
+from the live MjData. Many open-loop episodes at once: watschel_sim.batch.
 
 Besides the model's own sensors, a Twin adds one `geomdist` sensor per foot to its model (sole
 collision mesh to the floor plane, `add_clearance_sensors`), so the rollout records each sole's
@@ -54,14 +58,45 @@ from .model import (
 
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 TARGETS = ("frames", "continuous")   # where the servo targets come from: the firmware's frames, or sample(t)
+STEPPING = ("native", "python")      # advance steps in C (mujoco.rollout), or mj_step from Python each step
 FLOOR_GEOM = "floor"                 # the scene's floor plane (urdf/scene.xml)
 CLEARANCE_CUTOFF = 0.2               # m, geomdist sensors report at most this (the robot is 0.135 m tall)
-_INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+_INSTABILITY = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                  mujoco.mjtWarning.mjWARN_BADQACC)]
 
 
 def _instability_count(data: mujoco.MjData) -> int:
     """How often MuJoCo found NaN/Inf/huge qpos, qvel or qacc (it then resets the data)."""
-    return sum(data.warning[w].number for w in _INSTABILITY)
+    return int(data.warning.number[_INSTABILITY].sum())
+
+
+def blow_up_rows(states: np.ndarray, warned: bool) -> int | None:
+    """The twin's blow-up rule on the rows (time, qpos, qvel, ...: mjSTATE_FULLPHYSICS) of one advanced chunk:
+    None if it ran clean, else how many leading rows a run keeps. Blown up: a non-finite value, or MuJoCo's
+    bad qpos/qvel/qacc warning during the chunk (`warned`; MuJoCo then resets the data, so time goes back,
+    and mujoco.rollout stops stepping, so the rows repeat). Kept: the rows before the first non-finite one
+    and up to the first that does not move forward in time, at least one."""
+    finite = np.all(np.isfinite(states), axis=1)
+    if finite.all() and not warned:
+        return None
+    n = len(states)
+    back = np.flatnonzero(np.diff(states[:, 0]) <= 0)  # MuJoCo's reset sends time back to 0
+    bad = min(int(np.argmin(finite)) if not finite.all() else n, int(back[0]) + 1 if len(back) else n)
+    return max(1, bad)
+
+
+def fall_index(tilt: np.ndarray, height: np.ndarray, config: TwinConfig) -> int | None:
+    """The first row where the hip bar tilts past config.fall_tilt or its centre is below fall_height, or None."""
+    fallen = (tilt > config.fall_tilt) | (height < config.fall_height)
+    return int(np.argmax(fallen)) if fallen.any() else None
+
+
+def fall_message(t: float, tilt: float, height: float) -> str:
+    return f"fell at t = {t:.3f} s: tilt {tilt:.2f} rad, hip height {height:.4f} m"
+
+
+def blow_up_message(t: float) -> str:
+    return f"numerical blow-up (non-finite state or bad accelerations) at t = {t:.4f} s"
 
 
 @dataclass
@@ -191,14 +226,18 @@ class Twin:
     servo: the servo model (default: load_servo(), the nominal or identified one); `twin.servo = ...`
         replaces it, `twin.max_step` is its speed limit per step.
     calibration: the angle <-> pulse map (default: config/servos.yaml).
+    stepping: "native" (mujoco.rollout per chunk, default) or "python" (mj_step from Python every step:
+        the reference, and the closed-loop path of `advance(..., feedback=f)`); `twin.stepping` can be set.
     """
 
     def __init__(self, foot: str | None = None, config: TwinConfig | None = None,
                  geometry: Geometry | None = None, spec: mujoco.MjSpec | None = None, *, targets: str = "frames",
-                 servo: ServoModel | None = None, calibration: ServoCalibration | None = None):
+                 servo: ServoModel | None = None, calibration: ServoCalibration | None = None,
+                 stepping: str = "native"):
         if targets not in TARGETS:
             raise ValueError(f"targets must be one of {list(TARGETS)}, got {targets!r}")
         self.target_source = targets
+        self.stepping = stepping
         self.config = config or load_twin_config()
         self.geometry = geometry or load_geometry()
         self.calibration = calibration or load_servos()
@@ -226,6 +265,17 @@ class Twin:
         self._seq = None
         self._seq_t0 = 0.0
         self.reset()
+
+    @property
+    def stepping(self) -> str:
+        """How advance steps the physics: "native" (mujoco.rollout) or "python" (mj_step each step)."""
+        return self._stepping
+
+    @stepping.setter
+    def stepping(self, value: str) -> None:
+        if value not in STEPPING:
+            raise ValueError(f"stepping must be one of {list(STEPPING)}, got {value!r}")
+        self._stepping = value
 
     # ------------------------------------------------------------------ the servo
     @property
@@ -355,53 +405,98 @@ class Twin:
                                          self._acted, self._ctrl)
         return sent, acted, ctrl
 
-    def advance(self, seconds: float) -> Run:
-        """Step `seconds` of sim time (rounded to whole steps) and record every step."""
+    def _command(self, n: int):
+        """The open-loop command of the next n steps from now, without the physics: (pulses sent (n, 4), pulses
+        acted on, set points (n, 4) rad, actuator controls (n, nu)); row k is applied from time + k * timestep."""
         m, d = self.model, self.data
-        n = max(1, int(round(seconds / m.opt.timestep)))
-        wall = _time.perf_counter()
         times = self.time + m.opt.timestep * np.arange(n)  # ctrl of step k is applied from times[k]
         sent, acted, ctrl = self._servo_path(times)
-        target = self.calibration.to_angle(sent)
         full = np.tile(d.ctrl, (n, 1))
         full[:, self._act] = ctrl
-        state0 = np.empty(self._nstate)
-        mujoco.mj_getState(m, d, state0, STATE)
+        return sent, acted, ctrl, full
+
+    def _step_python(self, full: np.ndarray, feedback=None):
+        """mj_step from Python, one step per row of `full` (changed in place to what `feedback` applied): the
+        rows mujoco.rollout would record (state after each step, sensors of that step). As mujoco.rollout,
+        it stops stepping once a warning counter rises and repeats that step's rows."""
+        m, d = self.model, self.data
+        n = len(full)
+        states, sens = np.empty((n, self._nstate)), np.empty((n, m.nsensordata))
+        warnings0 = d.warning.number.copy()
+        for k in range(n):
+            if feedback is not None:
+                row = np.asarray(feedback(self, k, full[k].copy()), float)
+                if row.shape != (m.nu,) or not np.all(np.isfinite(row)):
+                    raise ValueError(f"feedback must return {m.nu} finite actuator controls, got {row!r}")
+                full[k] = row
+            d.ctrl[:] = full[k]
+            mujoco.mj_step(m, d)
+            mujoco.mj_getState(m, d, states[k], STATE)
+            sens[k] = d.sensordata
+            if (d.warning.number > warnings0).any():
+                states[k + 1:], sens[k + 1:] = states[k], sens[k]
+                break
+        return states, sens
+
+    def advance(self, seconds: float, feedback=None) -> Run:
+        """Step `seconds` of sim time (rounded to whole steps) and record every step.
+
+        feedback (stepping="python" only): f(twin, k, controls) -> the actuator controls (nu,) to apply at step
+        k of this call, from the live `twin.data` (the state after step k - 1): closed loop on top of the servo
+        model, whose own set points go on unchanged; Run.ctrl records what was applied.
+        """
+        m, d = self.model, self.data
+        if feedback is not None and self.stepping != "python":
+            raise ValueError("feedback needs stepping='python' (the native rollout is open loop)")
+        n = max(1, int(round(seconds / m.opt.timestep)))
+        wall = _time.perf_counter()
+        sent, acted, setpoints, full = self._command(n)
+        target = self.calibration.to_angle(sent)
         bad_before = _instability_count(d)
-        states, sens = rollout.rollout(m, d, state0[None], full[None], initial_warmstart=d.qacc_warmstart[None])
-        states, sens = states[0], sens[0]
-        blew = (not np.all(np.isfinite(states))) or _instability_count(d) > bad_before
-        if blew:
-            finite = np.all(np.isfinite(states), axis=1)
-            back = np.flatnonzero(np.diff(states[:, 0]) <= 0)  # MuJoCo's reset sends time back to 0
-            bad = min(int(np.argmin(finite)) if not finite.all() else n, int(back[0]) + 1 if len(back) else n)
-            n = max(1, bad)
-            states, sens, target, ctrl = states[:n], sens[:n], target[:n], ctrl[:n]
+        if self.stepping == "python":
+            states, sens = self._step_python(full, feedback)
+        else:
+            state0 = np.empty(self._nstate)
+            mujoco.mj_getState(m, d, state0, STATE)
+            states, sens = rollout.rollout(m, d, state0[None], full[None], initial_warmstart=d.qacc_warmstart[None])
+            states, sens = states[0], sens[0]
+        run, kept = self._judge(states, sens, target, full[:, self._act], _instability_count(d) > bad_before)
+        self._sent, self._acted, self._ctrl = sent[kept - 1].copy(), acted[kept - 1].copy(), setpoints[kept - 1].copy()
+        if run.blew_up:
+            self.reset()
         else:
             mujoco.mj_setState(m, d, states[-1], STATE)
             mujoco.mj_forward(m, d)
-        self._sent, self._acted, self._ctrl = sent[n - 1].copy(), acted[n - 1].copy(), ctrl[-1].copy()
-        run = self._record(states, sens, target, ctrl)
-        if blew:
-            run.blew_up = True
-            run.message = f"numerical blow-up (non-finite state or bad accelerations) at t = {self.time:.4f} s"
-            self.reset()
-        else:
-            fallen = (run.tilt > self.config.fall_tilt) | (run.base_pos[:, 2] < self.config.fall_height)
-            if fallen.any():
-                k = int(np.argmax(fallen))
-                run.fell, run.fall_time = True, float(run.time[k])
-                run.message = (f"fell at t = {run.fall_time:.3f} s: tilt {run.tilt[k]:.2f} rad, "
-                               f"hip height {run.base_pos[k, 2]:.4f} m")
         run.wall_time = _time.perf_counter() - wall
         return run
 
-    def _record(self, states, sens, target, ctrl) -> Run:
-        """The Run of rolled-out states and sensor rows."""
+    def _judge(self, states, sens, target, ctrl, warned: bool, t0: float | None = None) -> tuple[Run, int]:
+        """The Run of one advanced chunk's rows with the blow-up and fall rules applied (blow_up_rows,
+        fall_index), and how many rows it kept; changes nothing on the twin (watschel_sim.batch judges with it)."""
+        last = float(states[-1, 0])   # where the data stands after the chunk (a blown-up rollout stops there)
+        kept = blow_up_rows(states, warned)
+        if kept is not None:
+            states, sens, target, ctrl = states[:kept], sens[:kept], target[:kept], ctrl[:kept]
+        run = self._record(states, sens, target, ctrl, t0)
+        if kept is not None:
+            run.blew_up, run.message = True, blow_up_message(last)
+        else:
+            k = fall_index(run.tilt, run.base_pos[:, 2], self.config)
+            if k is not None:
+                run.fell, run.fall_time = True, float(run.time[k])
+                run.message = fall_message(run.fall_time, run.tilt[k], run.base_pos[k, 2])
+        return run, len(run.time)
+
+    def _t0(self) -> float:
+        """What Run.time counts from: the playing sequence's start, else sim time 0."""
+        return self._seq_t0 if self._seq is not None else 0.0
+
+    def _record(self, states, sens, target, ctrl, t0: float | None = None) -> Run:
+        """The Run of rolled-out states and sensor rows (time from t0, default _t0())."""
         m, s = self.model, self._sens
         qpos = states[:, 1:1 + m.nq]
         qvel = states[:, 1 + m.nq:1 + m.nq + m.nv]
-        return Run(time=states[:, 0] - (self._seq_t0 if self._seq is not None else 0.0), target=target, ctrl=ctrl,
+        return Run(time=states[:, 0] - (self._t0() if t0 is None else t0), target=target, ctrl=ctrl,
                    joints=qpos[:, self._qadr], joint_vel=qvel[:, self._vadr], hinges=qpos[:, self.hinge_qadr],
                    gcom=sens[:, s["com"]][:, :2], com_z=sens[:, s["com"]][:, 2], base_pos=sens[:, s["base_pos"]],
                    base_quat=sens[:, s["base_quat"]],

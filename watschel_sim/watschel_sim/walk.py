@@ -149,14 +149,47 @@ class WalkResult:
     reference: object = None  # evaluate.LipReference once compared
 
 
+def gait_sequences(twin: Twin, gait: Gait, profile: str = "sim", cycles: int | None = None,
+                   duration: float | None = None, settle: float = 0.0, poses: dict | None = None):
+    """What play_gait plays on `twin`: (the KeyframeSequences, in chunks of the firmware's capacity, EpisodePlan)."""
+    plan = plan_episode(gait, profile, cycles, duration, settle)
+    poses = poses or gait.joint_poses(twin.geometry)
+    return chunked_sequences(gait, profile, plan.names, poses, twin.geometry.max_keyframes), plan
+
+
 def play_gait(twin: Twin, gait: Gait, profile: str = "sim", cycles: int | None = None,
               duration: float | None = None, settle: float = 0.0, poses: dict | None = None,
               stop_on_fall: bool = True, chunk: float = 0.25):
     """Play one episode (plan_episode) on `twin` (reset to standing first). Returns (Run, names, key_times)."""
-    plan = plan_episode(gait, profile, cycles, duration, settle)
-    poses = poses or gait.joint_poses(twin.geometry)
-    seqs = chunked_sequences(gait, profile, plan.names, poses, twin.geometry.max_keyframes)
+    seqs, plan = gait_sequences(twin, gait, profile, cycles, duration, settle, poses)
     return play_chunks(twin, seqs, plan.seconds, stop_on_fall, chunk), plan.names, plan.key_times
+
+
+def episode_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, chunk: float = 0.25):
+    """The schedule of play_chunks: resets `twin`, starts each sequence on it when due (Twin.start) and yields
+    (offset s, steps) for every chunk; the caller advances the twin by that many steps before the next one
+    (the twin's clock decides where the next sequence starts). Run.time of a chunk + offset = episode time.
+    """
+    dt = twin.model.opt.timestep
+    n_total = int(round(seconds / dt))
+    twin.reset()
+    prev = twin.standing.copy()
+    done, t_begin = 0, twin.time
+    for c, seq in enumerate(seqs):
+        last = c == len(seqs) - 1
+        lead = int(round((twin.next_frame() - twin.time) / dt))
+        n_seq = n_total - done if last else min(lead + int(round(seq.duration / dt)), n_total - done)
+        if n_seq <= 0:
+            return
+        twin.start(seq, start=prev)
+        offset = twin.time - t_begin
+        k = 0
+        while k < n_seq:
+            n = min(int(round(chunk / dt)), n_seq - k)
+            yield offset, n
+            k += n
+        done += k
+        prev = seq.positions[-1].copy()
 
 
 def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_on_fall: bool = True,
@@ -165,32 +198,15 @@ def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_o
 
     With the firmware's frames each sequence is a new PLAY: it starts at the next servo frame
     (Twin.next_frame, up to one frame later) and runs until its last keyframe from there.
+    watschel_sim.batch plays the same schedule (episode_chunks) for many episodes at once.
     """
     dt = twin.model.opt.timestep
-    n_total = int(round(seconds / dt))
-    twin.reset()
-    prev = twin.standing.copy()
-    runs, done, t_begin = [], 0, twin.time
-    for c, seq in enumerate(seqs):
-        last = c == len(seqs) - 1
-        lead = int(round((twin.next_frame() - twin.time) / dt))
-        n_seq = n_total - done if last else min(lead + int(round(seq.duration / dt)), n_total - done)
-        if n_seq <= 0:
-            break
-        twin.start(seq, start=prev)
-        offset = twin.time - t_begin
-        k = 0
-        while k < n_seq:
-            n = min(int(round(chunk / dt)), n_seq - k)
-            r = twin.advance(n * dt)
-            r.time = r.time + offset
-            runs.append(r)
-            k += n
-            if r.blew_up or (r.fell and stop_on_fall):
-                break
-        done += k
-        prev = seq.positions[-1].copy()
-        if runs and (runs[-1].blew_up or (runs[-1].fell and stop_on_fall)):
+    runs = []
+    for offset, n in episode_chunks(twin, seqs, seconds, chunk):
+        r = twin.advance(n * dt)
+        r.time = r.time + offset
+        runs.append(r)
+        if r.blew_up or (r.fell and stop_on_fall):
             break
     return Run.concat(runs)
 
