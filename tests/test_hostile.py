@@ -190,6 +190,7 @@ CLI_CASES = [
     case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--episode", POSITIVE),
     case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--spread", FINITE_ONLY + ["-0.5"]),
     case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--workers", COUNT + HUGE_INT),
+    case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--backend", ["", "thread", "BATCH", "pool "]),
     case("watschel-sim", ["feet", "--designs", "tpu_mat"], "--duration", POSITIVE),
     case("watschel-sim", ["feet", "--designs", "tpu_mat"], "--check", NONNEGATIVE),
     case("watschel-sim", ["walk", "--no-video", "--no-plots", "--out", "out"], "--servo-speed",

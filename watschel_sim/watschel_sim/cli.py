@@ -236,7 +236,8 @@ def cmd_tune(args) -> int:
                       population=args.population, elite=args.elite, low=args.low, high=args.high, seed=args.seed,
                       episode_s=args.episode, check_s=args.check, spread=args.spread, workers=args.workers,
                       amplitudes=args.amplitudes, alpha_scale=tuple(args.alpha_scale),
-                      step_scale=tuple(args.step_scale), hip_z_offset=tuple(args.hip_z_offset), local=args.local)
+                      step_scale=tuple(args.step_scale), hip_z_offset=tuple(args.hip_z_offset), local=args.local,
+                      backend=args.backend)
     if args.out_gait and not args.amplitudes:
         raise bad("--out-gait", "--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
     st.validate()  # ValueError naming the setting: exit 2
@@ -280,7 +281,11 @@ def add_tune(sub) -> None:
                    help="s the best must walk, on every twin without falling and forward (0: skip)")
     p.add_argument("--spread", type=option(low=0, high=1, high_open=True), default=0.1,
                    help="perturbation of friction, mass, servo speed (0.1 = +-10%%)")
-    p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    p.add_argument("--workers", type=option(integer=True, low=0), default=0,
+                   help="native threads (--backend batch) or processes (pool); 0 = all cores")
+    p.add_argument("--backend", default="batch",
+                   help="batch: episodes as native MuJoCo batches in this process (default); pool: spawned "
+                        "worker processes; the same results (watschel_sim.tune.BACKENDS)")
     p.add_argument("--amplitudes", action="store_true",
                    help="also search alpha/stepp_diff scale factors and a hip_z offset of the start and cycle "
                         "keyframes (IK-checked); writes a new gait file (--out-gait), never --gait")

@@ -38,11 +38,12 @@ import numpy as np
 from tqdm import tqdm
 
 from watschel_core.config import load_geometry
-from watschel_core.numbers import number
+from watschel_core.numbers import number, one_of
 from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import Gait, gait_path, load_gait
 from watschel_keyframes.gaitfile import set_profile, write_gait
 
+from .batch import tune_episodes
 from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, perturbed_twin, play_gait
 
 FALL_SCORE = -1.0
@@ -50,6 +51,7 @@ CHECKED = 8  # the best candidates given the long check, in rank order
 MAX_GENERATIONS = 1000   # generations x population x 7 episodes: 1000 x 1000 is weeks on 2 cores already
 MAX_POPULATION = 1000
 MAX_WORKERS = 256        # worker processes; more only thrash (each holds 7 twins)
+BACKENDS = ("batch", "pool")   # episodes as native batches in this process (watschel_sim.batch), or in spawned workers
 AMPLITUDE_NAMES = ("alpha_scale", "step_scale", "hip_z_offset")
 NO_CHANGE = (1.0, 1.0, 0.0)
 _AMP_STEP = np.array([0.01, 0.01, 0.0005])  # rounding of the amplitude parameters (factor, factor, m)
@@ -84,6 +86,7 @@ class TuneSettings:
     step_scale: tuple = (0.5, 1.3)                    # bounds of the factor on stepp_diff_1, stepp_diff_2
     hip_z_offset: tuple = (-0.005, 0.005)             # m, bounds of the offset added to hip_z
     local: float = 0.0                                # > 0: generation 0 samples around the start (log-std)
+    backend: str = "batch"                            # "batch": `workers` native threads; "pool": processes
 
     def validate(self) -> "TuneSettings":
         """self if every setting is in range, else ValueError naming it."""
@@ -107,6 +110,7 @@ class TuneSettings:
             if not lo <= hi:
                 raise ValueError(f"tune: '{k}' must be two numbers low <= high, got {v!r}")
         number(self.local, "tune: 'local' (a log-std)", low=0, high=2)
+        one_of(self.backend, "tune: 'backend'", BACKENDS)
         return self
 
     def amplitude_bounds(self) -> np.ndarray:
@@ -362,20 +366,31 @@ def pool_context():
 
 class Evaluator:
     """Episodes on the nominal and the perturbed twins, in `workers` spawned processes that each build the
-    twins once. Use as a context manager; run() returns outcomes in submission order."""
+    twins once (backend "pool"), or in this process as native batches on `workers` threads (backend "batch",
+    watschel_sim.batch.tune_episodes: the same outcomes bit for bit). Use as a context manager; run()
+    returns outcomes in submission order."""
 
-    def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None):
+    def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None,
+                 backend: str = "pool"):
         self.gait_file, self.foot, self.perturbations = str(gait_file), foot, list(perturbations)
         self.workers, self.on_episode = workers, on_episode
+        self.backend = one_of(backend, "tune: 'backend'", BACKENDS)
         self.pool = None
 
     def __enter__(self) -> "Evaluator":
+        if self.backend == "batch":   # the workers' state, built here once
+            _W.clear()
+            _init_worker(self.gait_file, self.foot, self.perturbations)
+            return self
         self.pool = pool_context().Pool(self.workers, initializer=_init_worker,
                                         initargs=(self.gait_file, self.foot, self.perturbations))
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         """Workers finish what is queued and exit (a failed episode fails the rest at once); Ctrl-C stops them."""
+        if self.pool is None:
+            _W.clear()
+            return
         if exc_type is None or issubclass(exc_type, Exception):
             self.pool.close()
         else:
@@ -387,6 +402,11 @@ class Evaluator:
         p = len(self.perturbations)
         tasks = [(d, q, k, seconds) for d, q in jobs for k in range(p)]
         out = []
+        if self.pool is None:
+            if "error" in _W:
+                raise _W["error"]
+            out = tune_episodes(tasks, _W["gait"], _W["twins"], _W["poses"], self.workers, on_episode=self.on_episode)
+            return [out[i * p:(i + 1) * p] for i in range(len(jobs))]
         for r in self.pool.imap(_episode, tasks, chunksize=1):
             out.append(r)
             if self.on_episode is not None:
@@ -506,7 +526,7 @@ def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
     workers = s.workers or os.cpu_count() or 1
     bar = tqdm(total=s.generations * s.population * len(perts), desc="tune", unit="episode", disable=not progress,
                dynamic_ncols=True, mininterval=1.0)
-    with bar, Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1)) as ev:
+    with bar, Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1), backend=s.backend) as ev:
         for gen in range(s.generations):
             cands = first if gen == 0 else search.ask()
             search.tell(cands, _scores(ev, space, cands, s.episode_s))
