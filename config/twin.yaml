@@ -9,6 +9,10 @@ physics:
   integrator: implicitfast
   iterations: 50         # constraint solver (Newton) iterations per step
   ls_iterations: 20
+  # Constraint islands: the robot is one kinematic tree, so every constraint is in one island. Without
+  # island discovery the solve is bit for bit the same (bench/sim.py, tests/test_batch.py) and a step
+  # costs about 9 % less (docs/sim.md, "Where a step goes").
+  islands: false
   cone: elliptic         # friction cone; elliptic is exact and here faster than pyramidal (36 vs 44 rows)
   # Joint equality (mimic) constraints: stiff, so the parallel links stay parallel (< 1e-3 rad).
   equality_solref: [0.002, 1.0]          # [timeconst s (>= 2 timesteps), dampratio]

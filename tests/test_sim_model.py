@@ -237,6 +237,7 @@ def test_twin_yaml_rejections_name_the_key(tmp_path):
     base = yaml.safe_load((config_dir() / TWIN_FILE).read_text())
     cases = [(("physics", "integrator"), "leapfrog", "'physics.integrator' is 'leapfrog'"),
              (("physics", "cone"), "round", "'physics.cone' is 'round'"),
+             (("physics", "islands"), 0, "'physics.islands' must be true or false"),
              (("physics", "equality_solref"), [0.001, 1.0], "must be >= 2 timesteps"),
              (("servo", "kp"), -3.0, "'servo.kp' must be > 0"),
              (("standing", "alpha"), "lean", "'standing.alpha' must be a finite number"),

@@ -28,7 +28,7 @@ import numpy as np
 
 from watschel_core.config import ConfigError, Geometry, config_dir, get, load_geometry, read_yaml
 from watschel_core.names import POSE_NAMES
-from watschel_core.numbers import number
+from watschel_core.numbers import flag, number
 from watschel_ik.kinematics import inverse
 
 from .description import description_dir, get_vector, load_feet
@@ -248,6 +248,7 @@ class TwinConfig:
     cone: str
     iterations: int
     ls_iterations: int
+    islands: bool            # constraint island discovery (MuJoCo's mjDSBL_ISLAND when false)
     equality_solref: tuple
     equality_solimp: tuple
     kp: float
@@ -305,6 +306,7 @@ def load_twin_config(path: str | os.PathLike | None = None) -> TwinConfig:
         cone=_choice(d, "physics.cone", path, CONES),
         iterations=get(d, "physics.iterations", path, kind=int, positive=True),
         ls_iterations=get(d, "physics.ls_iterations", path, kind=int, positive=True),
+        islands=flag(get(d, "physics.islands", path, kind=object), f"{path}: 'physics.islands'", ConfigError),
         equality_solref=eq_solref, equality_solimp=get_vector(d, "physics.equality_solimp", path, 5),
         kp=positive["servo.kp"], kv=positive["servo.kv"], deadband=deadband, latency_frames=latency,
         servo_ranges=ranges,
@@ -343,6 +345,8 @@ def apply_config(spec: mujoco.MjSpec, cfg: TwinConfig, geometry: Geometry) -> No
     o.cone = CONES[cfg.cone]
     o.iterations = cfg.iterations
     o.ls_iterations = cfg.ls_iterations
+    island = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    o.disableflags = (o.disableflags & ~island) if cfg.islands else (o.disableflags | island)
     servo_joints = set(geometry.joint_names)
     for joint in spec.joints:
         if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
