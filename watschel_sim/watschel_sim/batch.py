@@ -26,7 +26,8 @@ equivalent of `watschel_sim.tune._episode` for a list of tasks (`watschel-sim tu
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+import pickle
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -144,6 +145,33 @@ class _Plan:
     @property
     def steps(self) -> int:
         return len(self.ctrl)
+
+
+def _command_key(ep: Episode) -> bytes:
+    """What an episode's controls depend on: its sequences and length, and its twin's command path (servo
+    model, calibration, target source, standing pose, timestep, geometry); not the model's friction or mass."""
+    t = ep.twin
+    return pickle.dumps(([(q.times.tobytes(), q.positions.tobytes()) for q in ep.seqs], ep.seconds, ep.chunk,
+                         t.servo, t.calibration, t.target_source, t.standing.tobytes(), t.model.opt.timestep,
+                         t.geometry))
+
+
+def _plans(episodes: list[Episode], full: bool) -> list[_Plan]:
+    """Every episode's plan; episodes with the same command (the tuner's nominal, friction and mass twins of a
+    candidate) share their controls and take only their own starting state."""
+    plans, seen = [], {}
+    for ep in episodes:
+        key = _command_key(ep)
+        if key not in seen:
+            seen[key] = _plan(ep, full)
+            plans.append(seen[key])
+            continue
+        twin = ep.twin
+        twin.reset()   # what episode_chunks does first
+        state0 = np.empty(mujoco.mj_stateSize(twin.model, INTEGRATION))
+        mujoco.mj_getState(twin.model, twin.data, state0, INTEGRATION)
+        plans.append(replace(seen[key], episode=ep, state0=state0))
+    return plans
 
 
 def _plan(ep: Episode, full: bool) -> _Plan:
@@ -302,7 +330,7 @@ def run_batch(episodes: list[Episode], nthread: int = 1, record: str = "outcome"
     """
     _check(episodes, nthread, record, window, max_bytes)
     full = record == "full"
-    plans = [_plan(e, full) for e in episodes]
+    plans = _plans(episodes, full)
     twin0 = episodes[0].twin
     models, own = [], {}
     for e in episodes:   # one model per distinct twin: sensors off for an Outcome (a copy), else the twin's

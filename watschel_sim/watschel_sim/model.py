@@ -212,22 +212,26 @@ def servo_setpoints(pulses, servo: ServoModel, timestep: float, to_angle, held, 
     acted = pulses.copy()
     if servo.deadband > 0:
         db = servo.deadband
-        h = [float(v) for v in held]
-        for k, row in enumerate(pulses.tolist()):
-            for j, p in enumerate(row):
-                if abs(p - h[j]) >= db:   # a change of less than the deadband is ignored
-                    h[j] = p
-            acted[k] = h
+        for j in range(pulses.shape[1]):   # joint by joint, on Python floats: the loop is the cost
+            h, col = float(held[j]), pulses[:, j].tolist()
+            for k, p in enumerate(col):
+                if abs(p - h) >= db:   # a change of less than the deadband is ignored
+                    h = p
+                col[k] = h
+            acted[:, j] = col
     goal = np.asarray(to_angle(acted), float)
     d = servo.speed * timestep
-    c = [float(v) for v in ctrl]
     out = np.empty_like(goal)
-    for k, row in enumerate(goal.tolist()):
-        for j, g in enumerate(row):
-            e = g - c[j]
-            c[j] += d if e > d else (-d if e < -d else e)   # at most speed * timestep per step
-        out[k] = c
-    return out, acted, np.array(c)
+    last = np.empty(goal.shape[1])
+    for j in range(goal.shape[1]):
+        c, col = float(ctrl[j]), goal[:, j].tolist()
+        for k, g in enumerate(col):
+            e = g - c
+            c += d if e > d else (-d if e < -d else e)   # at most speed * timestep per step
+            col[k] = c
+        out[:, j] = col
+        last[j] = c
+    return out, acted, last
 
 
 def apply_servo(model: mujoco.MjModel, servo: ServoModel, joint_names) -> None:

@@ -260,6 +260,7 @@ class Twin:
         self._sens = {m.sensor(k).name: slice(m.sensor_adr[k], m.sensor_adr[k] + m.sensor_dim[k])
                       for k in range(m.nsensor)}
         self._nstate = mujoco.mj_stateSize(m, STATE)
+        self._rollout = rollout.Rollout(nthread=0)   # one for the twin's life: on the calling thread, no pool
         self.servo = servo if servo is not None else load_servo(self.config, self.geometry)
         self.standing = standing_joints(self.config, self.geometry)
         self._seq = None
@@ -456,9 +457,11 @@ class Twin:
         if self.stepping == "python":
             states, sens = self._step_python(full, feedback)
         else:
-            state0 = np.empty(self._nstate)
-            mujoco.mj_getState(m, d, state0, STATE)
-            states, sens = rollout.rollout(m, d, state0[None], full[None], initial_warmstart=d.qacc_warmstart[None])
+            state0 = np.empty((1, self._nstate))
+            mujoco.mj_getState(m, d, state0[0], STATE)
+            states, sens = np.empty((1, n, self._nstate)), np.empty((1, n, m.nsensordata))
+            self._rollout.rollout([m], [d], state0, full[None], skip_checks=True, nstep=n,   # shapes are ours
+                                  initial_warmstart=d.qacc_warmstart[None].copy(), state=states, sensordata=sens)
             states, sens = states[0], sens[0]
         run, kept = self._judge(states, sens, target, full[:, self._act], _instability_count(d) > bad_before)
         self._sent, self._acted, self._ctrl = sent[kept - 1].copy(), acted[kept - 1].copy(), setpoints[kept - 1].copy()
