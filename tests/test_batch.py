@@ -100,6 +100,26 @@ def test_falls_and_blow_ups_at_the_same_step():
     assert_same_run(sequential(eps[2], "python"), seq[2])   # the Python loop stops where the rollout does
 
 
+def test_a_warning_the_twin_goes_on_after_replays_the_episode(monkeypatch):
+    """MuJoCo warnings other than bad qpos/qvel/qacc stop a batched rollout but not Twin.advance, which goes on
+    from the next chunk: such an episode is replayed sequentially. A NaN control in the plan raises one
+    (mjWARN_BADCTRL; the real plans are finite, so the plan is corrupted here)."""
+    import watschel_sim.batch as batch
+    plan = batch._plan
+
+    def corrupted(ep, full):
+        p = plan(ep, full)
+        p.ctrl[300, 0] = np.nan
+        return p
+
+    ep = episode(Twin(), 1.0)
+    want = Outcome.of(sequential(ep))
+    monkeypatch.setattr(batch, "_plan", corrupted)
+    assert run_batch([ep]) == [want]
+    monkeypatch.undo()
+    assert run_batch([ep]) == [want]
+
+
 def test_feedback_closes_the_loop_on_the_python_path():
     seq = GAIT.joint_sequence("sim")
     open_loop = Twin().play(seq, duration=1.0)
