@@ -330,8 +330,12 @@ def walk_and_tune(quick=False):
             wall[workers] = best
         out[backend] = {"episodes_per_s_1_worker": episodes / wall[1], "episodes_per_s_2_workers": episodes / wall[2],
                         "ratio_2_over_1": wall[1] / wall[2], "cores_used_1_worker": cores[1],
-                        "cores_used_2_workers": cores[2]}
+                        "cores_used_2_workers": cores[2],   # per CPU second: what a loaded machine cannot blur
+                        "episodes_per_cpu_s_1_worker": episodes / (cores[1] * wall[1]),
+                        "episodes_per_cpu_s_2_workers": episodes / (cores[2] * wall[2])}
     out["batch_over_pool_1_worker"] = out["batch"]["episodes_per_s_1_worker"] / out["pool"]["episodes_per_s_1_worker"]
+    out["batch_over_pool_per_cpu_s_1_worker"] = (out["batch"]["episodes_per_cpu_s_1_worker"]
+                                                 / out["pool"]["episodes_per_cpu_s_1_worker"])
     out["batch_over_pool_2_workers"] = (out["batch"]["episodes_per_s_2_workers"]
                                         / out["pool"]["episodes_per_s_2_workers"])
     return out
