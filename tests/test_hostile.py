@@ -208,6 +208,7 @@ CLI_CASES = [
     case("watschel-bridge", ["status", "--port", NO_PORT], "--baud", COUNT + ["0", "-9600"]),
     case("watschel-bridge", ["status", "--port", NO_PORT], "--timeout", POSITIVE),
     case("watschel-bridge", ["status", "--port", NO_PORT], "--retries", COUNT),
+    case("watschel-bridge", ["status", "--port", NO_PORT], "--reset-wait", NONNEGATIVE + ["10.5"]),
     case("watschel-bridge", ["save", "--port", NO_PORT], "--repeat", COUNT + ["65536"]),
     case("watschel-bridge", ["play", "--port", NO_PORT], "--seq-id", COUNT + ["65536"]),
     case("watschel-bridge", ["upload", "--port", NO_PORT, "--gait", "paper"], "--cycles", COUNT + HUGE_INT),
@@ -219,6 +220,7 @@ CLI_CASES = [
     case("watschel-studio", ["--no-browser"], "--port", COUNT + HUGE_INT + ["0", "65536", "-80"]),
     case("watschel-studio", ["--no-browser", "--port", "18731"], "--gait", PATHS + ["", "no-such-gait"]),
     case("watschel-studio", ["--no-browser", "--port", "18732"], "--urdf", ["/proc/x.urdf", "/dev/null/x", ""]),
+    case("watschel-studio", ["--no-browser", "--port", "18733"], "--host", ["", "999.1.1.1", "bad host!", "8.8.8.8"]),
 ]
 CLIS = sorted({c[0] for c in CLI_CASES})
 
@@ -422,7 +424,8 @@ NODES = {
         "autoplay": ["x", 3],
         "diagnostics_period": _POSITIVE_BAD,
         "reconnect_min": _POSITIVE_BAD,
-        "reconnect_max": _POSITIVE_BAD}, None),
+        "reconnect_max": _POSITIVE_BAD,
+        "reset_wait": _NUMBER_BAD + [-1.0, 10.5]}, None),
 }
 # Start-up overrides every node needs here: no serial port, no video, no display.
 BASE = {"servo_bridge_node": ["port:=" + NO_PORT], "twin_node": ["video:=false"]}
@@ -545,3 +548,20 @@ def test_node_takes_an_integer_literal_for_a_float(key, tmp_path, ros_node):
         assert proc.proc.poll() is None and "Traceback" not in proc.output(), proc.output()[-3000:]
     finally:
         proc.stop()
+
+
+@pytest.mark.parametrize("name,args", [
+    ("watschel-lip", ["config/lip_paper.yaml", "--keyframes"]),
+    ("watschel-ik", ["--hip-z", "0.083", "--alpha", "0", "--stepp-diff", "0", "0"]),
+])
+def test_cli_output_into_a_closed_pipe_ends_quietly(name, args):
+    """`watschel-lip ... | head -1`: the reader is gone before the CLI writes; no BrokenPipeError traceback."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)   # every write now fails with EPIPE, deterministically
+    try:
+        p = subprocess.run(_limited([str(ROOT / ".venv" / "bin" / name), *args]), stdout=write_end,
+                           stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=120)
+    finally:
+        os.close(write_end)
+    assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
+    assert p.returncode == 141, (p.returncode, p.stderr)

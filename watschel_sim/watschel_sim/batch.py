@@ -121,6 +121,9 @@ def _check(episodes, nthread, record, window, max_bytes) -> None:
     dt = episodes[0].twin.model.opt.timestep
     for i, e in enumerate(episodes):
         number(e.seconds, f"batch: episode {i} seconds", low=0, low_open=True, high=MAX_EPISODE_S)
+        if getattr(e.twin, "firmware", None) is not None:
+            raise ValueError(f"batch: episode {i}'s twin has targets='firmware': the emulated chip is in the loop, "
+                             "nothing to plan up front; play it with walk.play_chunks")
         if e.twin.model.opt.timestep != dt:
             raise ValueError(f"batch: episode {i} has timestep {e.twin.model.opt.timestep} s, episode 0 {dt} s; "
                              "one batch steps one timestep")
