@@ -5,6 +5,9 @@
     watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
     watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
+    watschel-sim sweep [--feet A,B] [--servo-speeds 50,100] [--timing-scale 0.8,1] [--friction 1] | --grid F.yaml
+tune, feet, sweep-speed and sweep take `--ray [HOST:PORT]`: their episodes run as Ray tasks on that cluster,
+or on a local Ray instance without an address (watschel_sim.executor, docs/sweeps.md).
     watschel-sim identify STEP.csv [--dry-run] [--json]   (watschel_sim.identify.main)
     watschel-sim replay BAG [--feet DESIGN] [--settle 0.5]   (a bag twin_node recorded, parameter `record`)
 
@@ -73,6 +76,25 @@ def writable_dir(path: str, opt: str) -> None:
 
 def _foot_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foot", default=None, help="foot design of config/feet.yaml (default: its `default`)")
+
+
+def ray_address(text: str) -> str:
+    """The argparse type of --ray: a head's HOST:PORT (watschel_sim.executor.check_address); '' (argparse passes
+    the const of a bare --ray through the type too): a local instance."""
+    from .executor import check_address
+
+    if text == "":
+        return ""
+    try:
+        return check_address(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _ray_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ray", nargs="?", const="", default=None, type=ray_address, metavar="HOST:PORT",
+                   help="run the episodes as Ray tasks on the cluster whose head is HOST:PORT (`ray start --head "
+                        "--port=6379`), or on a local Ray instance without an address (docs/sweeps.md)")
 
 
 def _gait_args(p: argparse.ArgumentParser) -> None:
@@ -240,7 +262,7 @@ def cmd_tune(args) -> int:
     if args.out_gait and not args.amplitudes:
         raise bad("--out-gait", "--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
     st.validate()  # ValueError naming the setting: exit 2
-    result = tune(st, progress=not args.quiet)
+    result = tune(st, progress=not args.quiet, ray_address=args.ray)
     src = gait_path(args.gait)
     out = Path(args.out_gait) if args.out_gait else src.with_name(src.stem + "_tuned.yaml")
     if args.json:
@@ -281,6 +303,7 @@ def add_tune(sub) -> None:
     p.add_argument("--spread", type=option(low=0, high=1, high_open=True), default=0.1,
                    help="perturbation of friction, mass, servo speed (0.1 = +-10%%)")
     p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    _ray_arg(p)
     p.add_argument("--amplitudes", action="store_true",
                    help="also search alpha/stepp_diff scale factors and a hip_z offset of the start and cycle "
                         "keyframes (IK-checked); writes a new gait file (--out-gait), never --gait")
@@ -318,7 +341,7 @@ def _feet_job(job):
 
 def cmd_feet(args) -> int:
     from .description import load_feet
-    from .tune import pool_context
+    from .executor import make_executor
     from .walk import MAX_EPISODE_S
 
     bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
@@ -329,8 +352,8 @@ def cmd_feet(args) -> int:
         if d not in feet.designs:
             raise bad("--designs", f"unknown foot design '{d}'; have {sorted(feet.designs)}")
     jobs = [(d, args.gait, args.profile, args.duration, args.check) for d in designs]
-    with pool_context().Pool(min(len(jobs), os.cpu_count() or 1)) as pool:
-        rows = pool.map(_feet_job, jobs)
+    with make_executor(min(len(jobs), os.cpu_count() or 1), args.ray) as ex:
+        rows = ex.map(_feet_job, jobs)
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
@@ -379,9 +402,10 @@ def number_list(**bounds):
 def cmd_sweep_speed(args) -> int:
     from tqdm import tqdm
 
+    from .executor import make_executor
     from .plots import fig_distance_vs_speed
     from .report import write_sweep_csv
-    from .tune import MAX_WORKERS, pool_context
+    from .tune import MAX_WORKERS
     from .walk import MAX_EPISODE_S, SWEEP_SPEEDS_DEG_S, sweep_episode, sweep_servo
 
     profiles = [p.strip() for p in args.profiles.split(",")]
@@ -401,17 +425,9 @@ def cmd_sweep_speed(args) -> int:
     writable_dir(args.out, "--out")
     jobs = [(args.gait, p, v, args.foot, args.duration) for p in profiles for v in speeds]
     workers = min(len(jobs), args.workers or os.cpu_count() or 1)
-    rows = []
-    with tqdm(total=len(jobs), desc="sweep-speed", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar:
-        if workers == 1:
-            for job in jobs:
-                rows.append(sweep_episode(job))
-                bar.update(1)
-        else:
-            with pool_context().Pool(workers) as pool:
-                for row in pool.imap(sweep_episode, jobs):
-                    rows.append(row)
-                    bar.update(1)
+    with (tqdm(total=len(jobs), desc="sweep-speed", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar,
+          make_executor(workers, args.ray) as ex):
+        rows = ex.map(sweep_episode, jobs, on_result=lambda i, r: bar.update(1))
     csv_path = write_sweep_csv(rows, Path(args.out) / "sweep_speed.csv")
     png = fig_distance_vs_speed(rows, Path(args.out) / "fig_distance_vs_servo_speed.png",
                                 f"gait {gait.name}, foot {rows[0]['foot']}: distance in "
@@ -443,9 +459,110 @@ def add_sweep_speed(sub) -> None:
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0, help="s per episode")
     p.add_argument("--out", default="out/sweep", help="folder of sweep_speed.csv and the PNG (default out/sweep)")
     p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    _ray_arg(p)
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep_speed)
+
+
+# ---------------------------------------------------------------------- sweep (a grid)
+def name_list(text: str):
+    """An argparse type: comma-separated names."""
+    items = [t.strip() for t in text.split(",")]
+    if not text.strip() or any(not t for t in items):
+        raise argparse.ArgumentTypeError(f"must be a comma-separated list of names, got {text!r}")
+    return items
+
+
+def _sweep_grid(args):
+    """The checked Grid of --grid or of the axis options (not both); errors name the option or the file's key."""
+    from .description import load_feet
+    from .sweep import AXIS_KEYS, AXIS_OPTIONS, load_grid, make_grid
+
+    given = {a: getattr(args, k) for k, a in AXIS_KEYS.items() if getattr(args, k) is not None}
+    if args.grid is not None:
+        if given:
+            raise bad("--grid", f"give the axes in the grid file or as options, not both (got "
+                                f"{', '.join(AXIS_OPTIONS[a] for a in given)} too)")
+        try:
+            axes = load_grid(args.grid)
+        except ValueError as e:
+            raise bad("--grid", e) from None
+        return make_grid(axes, {a: f"{args.grid}: '{k}'" for k, a in AXIS_KEYS.items()})
+    if given.get("foot") == ["all"]:
+        given["foot"] = list(load_feet().designs)
+    return make_grid(given)
+
+
+def cmd_sweep(args) -> int:
+    from tqdm import tqdm
+
+    from .executor import make_executor
+    from .plots import fig_sweep_heatmap
+    from .sweep import AXIS_LABELS, METRICS, axis_name, best_row, sweep_point, sweep_tasks, write_results
+    from .tune import MAX_WORKERS
+    from .walk import MAX_EPISODE_S
+
+    gait = _gait(args)
+    bounded(args.workers, "--workers", low=0, high=MAX_WORKERS, integer=True)
+    bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
+    grid = _sweep_grid(args)
+    tasks = sweep_tasks(gait, args.profile, grid, args.duration,
+                        f"{args.grid}: 'timing_scale'" if args.grid else "--timing-scale")
+    vary = grid.varying() + [a for a in grid.axes if a not in grid.varying()]
+    x, y = (axis_name(a) for a in args.heatmap) if args.heatmap else (vary[0], vary[1])
+    if x == y:
+        raise bad("--heatmap", f"needs two different axes, got {x} twice")
+    writable_dir(args.out, "--out")
+    workers = min(len(tasks), args.workers or os.cpu_count() or 1)
+    with (tqdm(total=len(tasks), desc="sweep", unit="point", disable=args.quiet, dynamic_ncols=True) as bar,
+          make_executor(workers, args.ray) as ex):
+        rows = ex.map(sweep_point, tasks, on_result=lambda i, r: bar.update(1))
+    out = Path(args.out)
+    csv_path = write_results(rows, out / "results.csv")
+    pngs = [] if args.no_plots else [
+        fig_sweep_heatmap(rows, grid.axes, x, y, m, out / f"heatmap_{m}.png",
+                          f"gait {gait.name}, profile {args.profile}, {args.duration:g} s episodes", AXIS_LABELS)
+        for m in METRICS]
+    best = best_row(rows)
+    if args.json:
+        print(json.dumps({"rows": rows, "csv": str(csv_path), "png": pngs, "axes": grid.axes}, indent=2))
+        return 0
+    sizes = " x ".join(f"{len(v)} {a}" for a, v in grid.axes.items())
+    fell = sum(bool(r["fell"]) for r in rows)
+    print(f"{len(rows)} points ({sizes}), {fell} fell; " + (
+        "furthest without falling: " + ", ".join(f"{a} {best[a]}" for a in grid.axes)
+        + f": {best['distance_m'] * 1000:.1f} mm in {args.duration:g} s" if best else "every point fell"))
+    print(f"wrote {csv_path}" + (f", {len(pngs)} heat maps ({x} x {y})" if pngs else ""))
+    return 0
+
+
+def add_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="one episode per point of a grid (foot designs x servo speeds x timing scale x "
+                       "friction): results.csv and heat maps (docs/sweeps.md)")
+    p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
+    p.add_argument("--profile", default="sim", help="timing profile the timing scale applies to (default sim)")
+    p.add_argument("--feet", type=name_list, default=None, metavar="A,B",
+                   help="foot designs of config/feet.yaml, comma-separated, or 'all' (default: its `default`)")
+    p.add_argument("--servo-speeds", type=number_list(low=0, low_open=True, unit="deg/s"), default=None,
+                   metavar="V,..", help="servo speeds in deg/s (default: the twin's; range: config/twin.yaml)")
+    p.add_argument("--timing-scale", type=number_list(low=0, low_open=True), default=None, metavar="S,..",
+                   help="factors on every segment duration of --profile, in [0.1, 10] (default 1)")
+    p.add_argument("--friction", type=number_list(low=0, low_open=True), default=None, metavar="F,..",
+                   help="factors on the soles' sliding friction, in [0.05, 10] (default 1)")
+    p.add_argument("--grid", default=None, metavar="FILE.yaml",
+                   help="the axes as a YAML mapping (feet, servo_speeds, timing_scale, friction: lists) instead")
+    p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0, help="s per episode")
+    p.add_argument("--heatmap", type=name_list, default=None, metavar="X,Y",
+                   help="the heat maps' axes: foot, servo_speed, timing_scale, friction (default: the first two "
+                        "that vary)")
+    p.add_argument("--out", default="out/grid", help="folder of results.csv and the heat maps (default out/grid)")
+    p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    _ray_arg(p)
+    p.add_argument("--no-plots", action="store_true", help="skip the heat maps")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
 
 
 # ---------------------------------------------------------------------- identify
@@ -522,7 +639,7 @@ def add_replay(sub) -> None:
     p.set_defaults(func=cmd_replay)
 
 
-SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_identify, add_replay]
+SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_sweep, add_identify, add_replay]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -3,7 +3,8 @@
 Fig. 14: the twin's gCoM in the x-y plane (blue) over the LIP's gCoM (red: config/lip_paper.yaml
 mapped to Watschel, evaluate.lip_reference) and its modified footsteps p*; Fig. 15: y(t) of both;
 Fig. 16: the CoM height z(t) of the twin and the LIP's z_c. Beyond the paper,
-fig_reach_clearance: the keyframe reach per commanded segment and each sole's clearance over time.
+fig_reach_clearance: the keyframe reach per commanded segment and each sole's clearance over time;
+fig_distance_vs_speed (sweep-speed) and fig_sweep_heatmap (sweep: a metric over two grid axes).
 """
 from __future__ import annotations
 
@@ -150,6 +151,75 @@ def fig_distance_vs_speed(rows: list[dict], path, title: str):
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
+
+
+MAX_PANELS = 12   # heat-map panels per figure: one per value combination of the other varying axes
+
+
+def _outline():
+    from matplotlib import patheffects
+
+    return patheffects.withStroke(linewidth=1.5, foreground="black")
+
+
+def _tick(v) -> str:
+    return v if isinstance(v, str) else f"{v:g}"
+
+
+def fig_sweep_heatmap(rows: list[dict], axes: dict, x: str, y: str, metric: str, path, title: str, labels: dict):
+    """Heat map of `metric` (sweep.sweep_point rows) over axes x and y (`axes`: axis -> values in grid order),
+    one panel per value combination of the other varying axes (their mean beyond MAX_PANELS); x marks a point
+    that fell (in a mean panel: any of its points). An empty metric (no reach measured) is left blank."""
+    import itertools
+
+    plt = _plt()
+    others = [a for a, v in axes.items() if a not in (x, y) and len(v) > 1]
+    combos = list(itertools.product(*(axes[a] for a in others)))
+    mean = len(combos) > MAX_PANELS
+    panels = [()] if mean else combos
+    ncol = min(len(panels), 3)
+    nrow = -(-len(panels) // ncol)
+    xs, ys = axes[x], axes[y]
+    size = (min(2.0 + ncol * (0.6 * len(xs) + 1.2), 20.0), min(1.2 + nrow * (0.45 * len(ys) + 1.1), 20.0))
+    fig, axs = plt.subplots(nrow, ncol, figsize=size, dpi=110, squeeze=False, layout="constrained")
+    vals = [r[metric] for r in rows if r[metric] is not None]
+    lo, hi = (min(vals), max(vals)) if vals else (0.0, 1.0)
+    scale = 100.0 if metric == "distance_m" else (1000.0 if metric.endswith("_m") else 1.0)
+    im = None
+    for k, combo in enumerate(panels):
+        ax = axs[k // ncol][k % ncol]
+        fixed = dict(zip(others, combo))
+        z = np.full((len(ys), len(xs)), np.nan)
+        fell = np.zeros((len(ys), len(xs)), dtype=bool)
+        for i, yv in enumerate(ys):
+            for j, xv in enumerate(xs):
+                mine = [r for r in rows if r[x] == xv and r[y] == yv and all(r[a] == v for a, v in fixed.items())]
+                got = [r[metric] for r in mine if r[metric] is not None]
+                if got:
+                    z[i, j] = float(np.mean(got)) * scale
+                fell[i, j] = any(r["fell"] for r in mine)
+        im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis", vmin=lo * scale, vmax=hi * scale)
+        for i, j in zip(*np.nonzero(fell)):
+            ax.text(j, i + 0.25, "x", ha="center", va="center", color="red", fontsize=11, fontweight="bold")
+        for i in range(len(ys)):
+            for j in range(len(xs)):
+                if np.isfinite(z[i, j]) and len(xs) * len(ys) <= 64:
+                    ax.text(j, i, f"{z[i, j]:.3g}", ha="center", va="center", color="white", fontsize=7,
+                            path_effects=[_outline()])
+        ax.set_xticks(range(len(xs)), [_tick(v) for v in xs], fontsize=7, rotation=30 if len(xs) > 6 else 0)
+        ax.set_yticks(range(len(ys)), [_tick(v) for v in ys], fontsize=7)
+        ax.set_xlabel(labels.get(x, x), fontsize=8)
+        ax.set_ylabel(labels.get(y, y), fontsize=8)
+        ax.set_title(f"mean over {', '.join(others)}" if mean else
+                     (", ".join(f"{a} {_tick(v)}" for a, v in fixed.items()) or " "), fontsize=8)
+    for k in range(len(panels), nrow * ncol):
+        axs[k // ncol][k % ncol].axis("off")
+    unit = {100.0: " (cm)", 1000.0: " (mm)"}.get(scale, "")
+    fig.colorbar(im, ax=axs, shrink=0.8, label=f"{metric.removesuffix('_m')}{unit}")
+    fig.suptitle(f"{title}\n{metric}, x = fell", fontsize=9)
     fig.savefig(path)
     plt.close(fig)
     return str(path)

@@ -29,7 +29,6 @@ order, so the result does not depend on the worker count.
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -43,6 +42,7 @@ from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import Gait, gait_path, load_gait
 from watschel_keyframes.gaitfile import set_profile, write_gait
 
+from .executor import make_executor
 from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, perturbed_twin, play_gait
 
 FALL_SCORE = -1.0
@@ -333,18 +333,14 @@ _W = {}
 
 
 def _init_worker(gait_file: str, foot, perturbations):
-    try:
-        _W["gait"] = load_gait(gait_file)
-        _W["twins"] = [perturbed_twin(foot, p) for p in perturbations]
-        _W["poses"] = _W["gait"].joint_poses(_W["twins"][0].geometry)
-    except Exception as e:  # raised by the first episode instead: a Pool respawns a worker whose
-        _W["error"] = e     # initializer fails, forever (`tune --foot steel` hung that way)
+    """The per-worker state (executor setup: once per worker process; a failure is raised by the first episode)."""
+    _W["gait"] = load_gait(gait_file)
+    _W["twins"] = [perturbed_twin(foot, p) for p in perturbations]
+    _W["poses"] = _W["gait"].joint_poses(_W["twins"][0].geometry)
 
 
 def _episode(task):
     """(durations dict, joint poses dict or None = the gait's, twin index, seconds) -> (distance m, fell)."""
-    if "error" in _W:
-        raise _W["error"]
     durations, poses, k, seconds = task
     g = _W["gait"].with_profile("_candidate", durations)
     run, _, _ = play_gait(_W["twins"][k], g, "_candidate", duration=seconds,
@@ -353,44 +349,33 @@ def _episode(task):
     return float(run.gcom[-1, 0] - run.gcom[0, 0]), fell
 
 
-def pool_context():
-    """multiprocessing context for episode workers: spawn. Not "fork": a parent with threads (rclpy/DDS,
-    a test runner) can leave a lock held in the forked child, which then hangs forever (seen once in
-    the full test suite); with forkserver, Pool.terminate hung joining a worker (seen once too)."""
-    return mp.get_context("spawn")
-
-
 class Evaluator:
-    """Episodes on the nominal and the perturbed twins, in `workers` spawned processes that each build the
-    twins once. Use as a context manager; run() returns outcomes in submission order."""
+    """Episodes on the nominal and the perturbed twins, on an executor (watschel_sim.executor: `workers` spawned
+    processes, or Ray tasks with `ray_address`) whose workers each build the twins once. Use as a context
+    manager; run() returns outcomes in submission order."""
 
-    def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None):
+    def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None,
+                 ray_address: str | None = None):
         self.gait_file, self.foot, self.perturbations = str(gait_file), foot, list(perturbations)
         self.workers, self.on_episode = workers, on_episode
-        self.pool = None
+        self.executor = make_executor(workers, ray_address, setup=(_init_worker, (self.gait_file, self.foot,
+                                                                                  self.perturbations)))
 
     def __enter__(self) -> "Evaluator":
-        self.pool = pool_context().Pool(self.workers, initializer=_init_worker,
-                                        initargs=(self.gait_file, self.foot, self.perturbations))
+        self.executor.__enter__()
+        self.workers = self.executor.workers
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        """Workers finish what is queued and exit (a failed episode fails the rest at once); Ctrl-C stops them."""
-        if exc_type is None or issubclass(exc_type, Exception):
-            self.pool.close()
-        else:
-            self.pool.terminate()
-        self.pool.join()
+        """Workers exit; after an error or Ctrl-C they are stopped at once."""
+        self.executor.__exit__(exc_type, exc, tb)
 
     def run(self, jobs, seconds: float) -> list[list[tuple[float, bool]]]:
         """jobs: (durations, joint poses or None) per candidate; per candidate, (distance m, fell) per twin."""
         p = len(self.perturbations)
         tasks = [(d, q, k, seconds) for d, q in jobs for k in range(p)]
-        out = []
-        for r in self.pool.imap(_episode, tasks, chunksize=1):
-            out.append(r)
-            if self.on_episode is not None:
-                self.on_episode()
+        tick = None if self.on_episode is None else (lambda i, r: self.on_episode())
+        out = self.executor.map(_episode, tasks, on_result=tick)
         return [out[i * p:(i + 1) * p] for i in range(len(jobs))]
 
 
@@ -492,8 +477,9 @@ def _result(space: SearchSpace, search: CrossEntropy, best, score: Score, checks
         keyframes=({k: [float(x) for x in v] for k, v in space.keyframes(best).items()} if s.amplitudes else None))
 
 
-def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
-    """Run the search (module doc); RuntimeError if no candidate walks without falling."""
+def tune(settings: TuneSettings, progress: bool = True, ray_address: str | None = None) -> TuneResult:
+    """Run the search (module doc); RuntimeError if no candidate walks without falling. ray_address: run the
+    episodes as Ray tasks ("" a local instance, "HOST:PORT" a cluster; watschel_sim.executor)."""
     s = settings.validate()
     path = gait_path(s.gait)
     gait = load_gait(path)
@@ -506,7 +492,7 @@ def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
     workers = s.workers or os.cpu_count() or 1
     bar = tqdm(total=s.generations * s.population * len(perts), desc="tune", unit="episode", disable=not progress,
                dynamic_ncols=True, mininterval=1.0)
-    with bar, Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1)) as ev:
+    with bar, Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1), ray_address=ray_address) as ev:
         for gen in range(s.generations):
             cands = first if gen == 0 else search.ask()
             search.tell(cands, _scores(ev, space, cands, s.episode_s))
@@ -519,7 +505,7 @@ def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
         best, score, checks = _check_best(ev, space, ranked, s.check_s)
     if best is None:
         raise RuntimeError("tune: no candidate walked without falling; widen the bounds or add generations")
-    return _result(space, search, np.array(best), score, checks, s, path, perts, workers)
+    return _result(space, search, np.array(best), score, checks, s, path, perts, ev.workers)
 
 
 # ---------------------------------------------------------------------- gait files (watschel_keyframes.gaitfile)
