@@ -24,7 +24,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-ruamel.yaml</exec_depend>
-  <!-- PyPI: mujoco==4.0.1, numpy-stl, imageio, imageio-ffmpeg (requirements.txt) -->
+  <!-- PyPI: mujoco==4.0.1, numpy-stl, imageio, imageio-ffmpeg, ray==2.60.0 (requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
   <!-- PyPI: yourdfpy==0.0.60 -->

@@ -19,7 +19,7 @@ setup(
         ("share/" + package_name + "/urdf/meshes", sorted(glob("../urdf/meshes/*.stl"))),
     ],
     install_requires=["setuptools", "numpy", "pyyaml", "mujoco==4.0.1", "numpy-stl", "imageio",
-                      "imageio-ffmpeg", "matplotlib", "tqdm", "scipy", "watschel_core", "watschel_ik",
+                      "imageio-ffmpeg", "matplotlib", "tqdm", "scipy", "ray==2.60.0", "watschel_core", "watschel_ik",
                       "watschel_keyframes", "watschel_lip"],
     zip_safe=False,
     maintainer="Watschel developers",

@@ -244,6 +244,7 @@ def _tune_line(result) -> str:
 
 
 def cmd_tune(args) -> int:
+    from .executor import reach
     from .tune import (
         TuneSettings,
         profile_note,
@@ -262,6 +263,7 @@ def cmd_tune(args) -> int:
     if args.out_gait and not args.amplitudes:
         raise bad("--out-gait", "--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
     st.validate()  # ValueError naming the setting: exit 2
+    reach(args.ray)
     result = tune(st, progress=not args.quiet, ray_address=args.ray)
     src = gait_path(args.gait)
     out = Path(args.out_gait) if args.out_gait else src.with_name(src.stem + "_tuned.yaml")
@@ -341,7 +343,7 @@ def _feet_job(job):
 
 def cmd_feet(args) -> int:
     from .description import load_feet
-    from .executor import make_executor
+    from .executor import make_executor, reach
     from .walk import MAX_EPISODE_S
 
     bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
@@ -352,6 +354,7 @@ def cmd_feet(args) -> int:
         if d not in feet.designs:
             raise bad("--designs", f"unknown foot design '{d}'; have {sorted(feet.designs)}")
     jobs = [(d, args.gait, args.profile, args.duration, args.check) for d in designs]
+    reach(args.ray)
     with make_executor(min(len(jobs), os.cpu_count() or 1), args.ray) as ex:
         rows = ex.map(_feet_job, jobs)
     if args.json:
@@ -402,7 +405,7 @@ def number_list(**bounds):
 def cmd_sweep_speed(args) -> int:
     from tqdm import tqdm
 
-    from .executor import make_executor
+    from .executor import make_executor, reach
     from .plots import fig_distance_vs_speed
     from .report import write_sweep_csv
     from .tune import MAX_WORKERS
@@ -422,11 +425,12 @@ def cmd_sweep_speed(args) -> int:
     speeds = SWEEP_SPEEDS_DEG_S if args.speeds is None else args.speeds
     for v in speeds:
         sweep_servo(v, "--speeds")   # each in twin.yaml's plausible range
+    reach(args.ray)
     writable_dir(args.out, "--out")
     jobs = [(args.gait, p, v, args.foot, args.duration) for p in profiles for v in speeds]
     workers = min(len(jobs), args.workers or os.cpu_count() or 1)
-    with (tqdm(total=len(jobs), desc="sweep-speed", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar,
-          make_executor(workers, args.ray) as ex):
+    with (make_executor(workers, args.ray) as ex,
+          tqdm(total=len(jobs), desc="sweep-speed", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar):
         rows = ex.map(sweep_episode, jobs, on_result=lambda i, r: bar.update(1))
     csv_path = write_sweep_csv(rows, Path(args.out) / "sweep_speed.csv")
     png = fig_distance_vs_speed(rows, Path(args.out) / "fig_distance_vs_servo_speed.png",
@@ -497,7 +501,7 @@ def _sweep_grid(args):
 def cmd_sweep(args) -> int:
     from tqdm import tqdm
 
-    from .executor import make_executor
+    from .executor import make_executor, reach
     from .plots import fig_sweep_heatmap
     from .sweep import AXIS_LABELS, METRICS, axis_name, best_row, sweep_point, sweep_tasks, write_results
     from .tune import MAX_WORKERS
@@ -513,10 +517,11 @@ def cmd_sweep(args) -> int:
     x, y = (axis_name(a) for a in args.heatmap) if args.heatmap else (vary[0], vary[1])
     if x == y:
         raise bad("--heatmap", f"needs two different axes, got {x} twice")
+    reach(args.ray)
     writable_dir(args.out, "--out")
     workers = min(len(tasks), args.workers or os.cpu_count() or 1)
-    with (tqdm(total=len(tasks), desc="sweep", unit="point", disable=args.quiet, dynamic_ncols=True) as bar,
-          make_executor(workers, args.ray) as ex):
+    with (make_executor(workers, args.ray) as ex,
+          tqdm(total=len(tasks), desc="sweep", unit="point", disable=args.quiet, dynamic_ncols=True) as bar):
         rows = ex.map(sweep_point, tasks, on_result=lambda i, r: bar.update(1))
     out = Path(args.out)
     csv_path = write_results(rows, out / "results.csv")

@@ -156,7 +156,7 @@ class RayExecutor:
         self._ray = ray
         if not ray.is_initialized():
             if self.address is not None:
-                _reach(self.address)
+                reach(self.address)
                 kw = {"address": self.address}
             else:
                 kw = {"num_cpus": self.local_cpus, "include_dashboard": False}
@@ -221,9 +221,12 @@ def _ray_task(token, setup, fn, item):
     return ray.get_runtime_context().get_node_id(), _call(token, setup, fn, item)
 
 
-def _reach(address: str) -> None:
-    """ConnectionError (an OSError: one line, exit 2 in the CLIs) unless the head's port answers."""
-    host, _, port = address.rpartition(":")
+def reach(address: str | None) -> None:
+    """ConnectionError (an OSError: one line, exit 2 in the CLIs) unless the head at `address` answers on its
+    port (None or "": a local instance, nothing to reach). The CLIs call it before any work starts."""
+    if not address:
+        return
+    host, _, port = check_address(address).rpartition(":")
     try:
         with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S):
             pass

@@ -122,7 +122,8 @@ def make_grid(axes: dict, names: dict | None = None) -> Grid:
             values = [number(v, n, low=lo, high=hi) for v in values]
         if len(set(values)) != len(values):
             twice = sorted({v for v in values if values.count(v) > 1}, key=str)
-            raise ValueError(f"{n}: {', '.join(map(str, twice))} listed twice (each grid point runs once)")
+            shown = ", ".join(v if isinstance(v, str) else f"{v:g}" for v in twice)
+            raise ValueError(f"{n}: {shown} listed twice (each grid point runs once)")
         out[a] = tuple(values)
     grid = Grid(out)
     if grid.size > MAX_POINTS:
