@@ -160,6 +160,10 @@ FINITE_ONLY = NAN + INF + WORDS  # bad for every number option
 POSITIVE = FINITE_ONLY + HUGE + NEGATIVE + ZERO   # bad for a bounded number > 0
 NONNEGATIVE = FINITE_ONLY + HUGE + ["-1", "-0.5"]
 COUNT = WORDS + FRACTION + ["-1", "-5"] + NAN + INF
+LIST_BAD = [v for v in POSITIVE if v != "1,5"]   # "1,5" is a good list of two factors
+# --ray: not HOST:PORT, or nothing listening there ("" is the bare --ray: a local instance)
+RAY_ADDRESSES = ["head", "head:", ":6379", "head:0", "head:65536", "head:abc", "ray://head:10001", "127.0.0.1:1",
+                 " ", "a b:1"]
 
 
 def case(name, prefix, option, bad, suffix=(), equals=True):
@@ -201,6 +205,21 @@ CLI_CASES = [
     case("watschel-sim", ["sweep-speed", "--quiet", "--out", "out"], "--duration", POSITIVE),
     case("watschel-sim", ["sweep-speed", "--quiet", "--out", "out"], "--workers", COUNT + HUGE_INT),
     case("watschel-sim", ["sweep-speed", "--quiet"], "--out", ["/proc/x", "/dev/null/x"]),
+    case("watschel-sim", ["sweep-speed", "--quiet", "--out", "out"], "--ray", RAY_ADDRESSES),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--servo-speeds",
+         POSITIVE + ["49.9", "600.1", "50,700", "50,,100", "50,50", "50;100"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--timing-scale",
+         LIST_BAD + ["0.09", "10.5", "1,1", "1,,2", "1,20"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--friction", LIST_BAD + ["0.01", "11", "1,1"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--feet", ["", ",", "steel", "tpu_mat,tpu_mat"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--duration", POSITIVE),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--workers", COUNT + HUGE_INT),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--heatmap", ["", "foot", "foot,foot", "x,y"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--grid", ["/proc/x.yaml", "/dev/null", "nofile"]),
+    case("watschel-sim", ["sweep", "--quiet"], "--out", ["/proc/x", "/dev/null/x"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--ray", RAY_ADDRESSES),
+    case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--ray", RAY_ADDRESSES),
+    case("watschel-sim", ["feet", "--designs", "tpu_mat"], "--ray", RAY_ADDRESSES),
     case("watschel-sim", ["identify", "x.csv", "--dry-run"], "--deadband", FINITE_ONLY + HUGE + ["-1", "10.5"]),
     case("watschel-sim", ["identify", "x.csv", "--dry-run"], "--latency-frames", COUNT + HUGE_INT + ["3"]),
     case("watschel-sim", ["identify", "x.csv", "--dry-run"], "--load-inertia", FINITE_ONLY + HUGE[2:] + ["-1"]),

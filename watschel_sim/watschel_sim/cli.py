@@ -383,6 +383,7 @@ def add_feet(sub) -> None:
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0)
     p.add_argument("--check", type=option(low=0, unit="s"), default=30.0,
                    help="s of a second episode counting falls (0: skip)")
+    _ray_arg(p)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_feet)
 
@@ -514,6 +515,8 @@ def cmd_sweep(args) -> int:
     tasks = sweep_tasks(gait, args.profile, grid, args.duration,
                         f"{args.grid}: 'timing_scale'" if args.grid else "--timing-scale")
     vary = grid.varying() + [a for a in grid.axes if a not in grid.varying()]
+    if args.heatmap is not None and len(args.heatmap) != 2:
+        raise bad("--heatmap", f"needs two axes X,Y, got {','.join(args.heatmap)!r}")
     x, y = (axis_name(a) for a in args.heatmap) if args.heatmap else (vary[0], vary[1])
     if x == y:
         raise bad("--heatmap", f"needs two different axes, got {x} twice")
