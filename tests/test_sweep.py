@@ -39,8 +39,9 @@ def read_csv(path):
 
 def test_executor_local_order_and_errors():
     items = [3000, 5, 2000, 1, 700, 10]           # tasks of very different lengths
-    for workers in (1, 2):
-        with LocalExecutor(workers) as ex:
+    for workers, here in ((1, True), (1, False), (2, False)):
+        with LocalExecutor(workers, in_process=here) as ex:
+            assert (ex.pool is None) == here
             got = []
             assert ex.map(math.factorial, items, on_result=lambda i, r: got.append(i)) == [math.factorial(x)
                                                                                            for x in items]
@@ -54,8 +55,8 @@ def test_executor_local_order_and_errors():
 def test_executor_setup_error_is_raised_by_the_first_task():
     """A worker setup that fails (the tuner's twins of an unknown foot): one error, not a pool respawning workers."""
     setup = (_init_worker, (str(gait_path("paper")), "steel", [Perturbation()]))
-    for workers in (1, 2):
-        with pytest.raises(ValueError, match="unknown foot design 'steel'"), LocalExecutor(workers, setup) as ex:
+    for workers, here in ((1, True), (1, False), (2, False)):
+        with pytest.raises(ValueError, match="unknown foot design 'steel'"), LocalExecutor(workers, setup, here) as ex:
             ex.map(_episode, [({}, None, 0, 0.5)] * 3)
     assert multiprocessing.active_children() == []
 

@@ -430,7 +430,7 @@ def cmd_sweep_speed(args) -> int:
     writable_dir(args.out, "--out")
     jobs = [(args.gait, p, v, args.foot, args.duration) for p in profiles for v in speeds]
     workers = min(len(jobs), args.workers or os.cpu_count() or 1)
-    with (make_executor(workers, args.ray) as ex,
+    with (make_executor(workers, args.ray, in_process=workers == 1) as ex,
           tqdm(total=len(jobs), desc="sweep-speed", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar):
         rows = ex.map(sweep_episode, jobs, on_result=lambda i, r: bar.update(1))
     csv_path = write_sweep_csv(rows, Path(args.out) / "sweep_speed.csv")
@@ -523,7 +523,7 @@ def cmd_sweep(args) -> int:
     reach(args.ray)
     writable_dir(args.out, "--out")
     workers = min(len(tasks), args.workers or os.cpu_count() or 1)
-    with (make_executor(workers, args.ray) as ex,
+    with (make_executor(workers, args.ray, in_process=workers == 1) as ex,
           tqdm(total=len(tasks), desc="sweep", unit="point", disable=args.quiet, dynamic_ncols=True) as bar):
         rows = ex.map(sweep_point, tasks, on_result=lambda i, r: bar.update(1))
     out = Path(args.out)

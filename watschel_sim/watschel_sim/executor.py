@@ -10,8 +10,9 @@ reference: every worker imports them), the items and `setup`'s arguments plain p
 (function, args) builds per-worker state once per worker process before its first task (the twins of
 `tune`); a setup that fails is raised by the first task, never retried forever.
 
-- `LocalExecutor(workers)`: `workers` spawned processes (multiprocessing "spawn", pool_context);
-  with one worker the tasks run in this process. Ctrl-C terminates the workers.
+- `LocalExecutor(workers)`: `workers` spawned processes (multiprocessing "spawn", pool_context), one
+  worker included (as `tune --workers 1` always ran); `in_process=True`: the tasks run in this process
+  instead (sweep and sweep-speed with one worker). Ctrl-C terminates the workers.
 - `RayExecutor(address)`: each item is one Ray task (max_retries=MAX_RETRIES: the tasks of a node
   that dies are run again on another), on the cluster at `address` ("HOST:PORT", the head's
   `ray start --head --port=6379`) or on a local Ray instance (address None). Results are gathered
@@ -90,16 +91,17 @@ def _pool_task(task):
 
 
 class LocalExecutor:
-    """`workers` spawned processes, each running `setup` once; one worker: this process. Context manager."""
+    """`workers` spawned processes, each running `setup` once (in_process: this process). Context manager."""
 
-    def __init__(self, workers: int, setup=None):
-        self.workers = max(1, int(workers))
+    def __init__(self, workers: int, setup=None, in_process: bool = False):
+        self.workers = 1 if in_process else max(1, int(workers))
         self.setup = setup
+        self.in_process = bool(in_process)
         self.token = uuid.uuid4().hex
         self.pool = None
 
     def __enter__(self) -> "LocalExecutor":
-        if self.workers > 1:
+        if not self.in_process:
             self.pool = pool_context().Pool(self.workers, initializer=_pool_init, initargs=(self.token, self.setup))
         return self
 
@@ -243,9 +245,10 @@ def _first_line(e) -> str:
     return lines[-1].strip() if lines else type(e).__name__
 
 
-def make_executor(workers: int = 0, ray_address: str | None = None, setup=None):
-    """The executor of a CLI: ray_address None: LocalExecutor(workers, 0 = all cores); "" (`--ray` alone): a
-    local Ray instance of `workers` CPUs (0 = all); "HOST:PORT": that Ray cluster (workers: ignored)."""
+def make_executor(workers: int = 0, ray_address: str | None = None, setup=None, in_process: bool = False):
+    """The executor of a CLI: ray_address None: LocalExecutor(workers, 0 = all cores; in_process: this process);
+    "" (`--ray` alone): a local Ray instance of `workers` CPUs (0 = all); "HOST:PORT": that Ray cluster
+    (workers: ignored)."""
     if ray_address is None:
-        return LocalExecutor(workers or os.cpu_count() or 1, setup)
+        return LocalExecutor(workers or os.cpu_count() or 1, setup, in_process)
     return RayExecutor(ray_address or None, setup, workers=workers)
