@@ -34,6 +34,7 @@ import uuid
 MAX_RETRIES = 5          # Ray: runs of a task whose worker or node died, before the map fails
 CONNECT_TIMEOUT_S = 5.0  # s to reach the head's port before ray.init is tried
 RAY_HINT = "start one with `ray start --head --port=6379` (docs/sweeps.md)"
+AUTH_HINT = "RAY_AUTH_MODE=token here too, with the head's ~/.ray/auth_token (docs/sweeps.md)"
 
 _STATE: dict = {}  # per worker process: the setup's token and its error, if it failed
 
@@ -165,9 +166,9 @@ class RayExecutor:
             try:
                 ray.init(logging_level=logging.WARNING, log_to_driver=True, **kw)
             except (ConnectionError, RuntimeError, ValueError) as e:
-                where = self.address or "a local instance"
-                raise RuntimeError(f"--ray: cannot start or join a Ray cluster at {where}: "
-                                   f"{' '.join(str(e).split())}") from None
+                where = f"the Ray cluster at {self.address}" if self.address else "a local Ray instance"
+                hint = (f"; if its head uses token authentication, set {AUTH_HINT}" if self.address else "")
+                raise RuntimeError(f"--ray: cannot start or join {where}: {_first_line(e)}{hint}") from None
             self._owned = True
         self.workers = int(ray.cluster_resources().get("CPU", 0))
         self._remote = ray.remote(max_retries=MAX_RETRIES, retry_exceptions=False)(_ray_task)
