@@ -17,8 +17,8 @@ reference: every worker imports them), the items and `setup`'s arguments plain p
   that dies are run again on another), on the cluster at `address` ("HOST:PORT", the head's
   `ray start --head --port=6379`) or on a local Ray instance (address None). Results are gathered
   by task index: a retried task's result is taken once, none is lost. `ray` is imported only here,
-  when a RayExecutor starts: importing it costs about 0.3-0.4 s and 60 MB, and a local instance
-  starts about 7 processes holding about 0.55 GB (docs/sweeps.md).
+  when a RayExecutor starts: importing it costs about 0.3-0.7 s and 60 MB, and a local instance
+  starts about 8 processes holding about 0.55-0.63 GB (docs/sweeps.md).
 
 Deterministic in the sense the callers need: `map` returns [fn(item) for item in items] whatever the
 number of workers or nodes, as long as fn(item) depends on the item (and the setup) alone.
