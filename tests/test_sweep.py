@@ -171,3 +171,11 @@ def test_sweep_cli_rejections(tmp_path, capsys):
                        cwd=ROOT, timeout=60)
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "cannot reach a Ray head" in p.stderr, p.stderr
     assert set(AXES) == {"foot", "servo_speed_deg_s", "timing_scale", "friction"}
+
+
+def test_ray_is_imported_only_when_asked_for():
+    code = ("import sys, watschel_sim.cli, watschel_sim.executor, watschel_sim.sweep, watschel_sim.tune; "
+            "from watschel_sim.cli import build_parser; build_parser(); "
+            "print('ray' in sys.modules)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stdout.strip() == "False", p.stdout + p.stderr
