@@ -28,7 +28,7 @@ import numpy as np
 
 from watschel_core.config import ConfigError, Geometry, config_dir, get, load_geometry, read_yaml
 from watschel_core.names import POSE_NAMES
-from watschel_core.numbers import number
+from watschel_core.numbers import flag, number
 from watschel_ik.kinematics import inverse
 
 from .description import description_dir, get_vector, load_feet
@@ -212,22 +212,26 @@ def servo_setpoints(pulses, servo: ServoModel, timestep: float, to_angle, held, 
     acted = pulses.copy()
     if servo.deadband > 0:
         db = servo.deadband
-        h = [float(v) for v in held]
-        for k, row in enumerate(pulses.tolist()):
-            for j, p in enumerate(row):
-                if abs(p - h[j]) >= db:   # a change of less than the deadband is ignored
-                    h[j] = p
-            acted[k] = h
+        for j in range(pulses.shape[1]):   # joint by joint, on Python floats: the loop is the cost
+            h, col = float(held[j]), pulses[:, j].tolist()
+            for k, p in enumerate(col):
+                if abs(p - h) >= db:   # a change of less than the deadband is ignored
+                    h = p
+                col[k] = h
+            acted[:, j] = col
     goal = np.asarray(to_angle(acted), float)
     d = servo.speed * timestep
-    c = [float(v) for v in ctrl]
     out = np.empty_like(goal)
-    for k, row in enumerate(goal.tolist()):
-        for j, g in enumerate(row):
-            e = g - c[j]
-            c[j] += d if e > d else (-d if e < -d else e)   # at most speed * timestep per step
-        out[k] = c
-    return out, acted, np.array(c)
+    last = np.empty(goal.shape[1])
+    for j in range(goal.shape[1]):
+        c, col = float(ctrl[j]), goal[:, j].tolist()
+        for k, g in enumerate(col):
+            e = g - c
+            c += d if e > d else (-d if e < -d else e)   # at most speed * timestep per step
+            col[k] = c
+        out[:, j] = col
+        last[j] = c
+    return out, acted, last
 
 
 def apply_servo(model: mujoco.MjModel, servo: ServoModel, joint_names) -> None:
@@ -248,6 +252,7 @@ class TwinConfig:
     cone: str
     iterations: int
     ls_iterations: int
+    islands: bool            # constraint island discovery (MuJoCo's mjDSBL_ISLAND when false)
     equality_solref: tuple
     equality_solimp: tuple
     kp: float
@@ -305,6 +310,7 @@ def load_twin_config(path: str | os.PathLike | None = None) -> TwinConfig:
         cone=_choice(d, "physics.cone", path, CONES),
         iterations=get(d, "physics.iterations", path, kind=int, positive=True),
         ls_iterations=get(d, "physics.ls_iterations", path, kind=int, positive=True),
+        islands=flag(get(d, "physics.islands", path, kind=object), f"{path}: 'physics.islands'", ConfigError),
         equality_solref=eq_solref, equality_solimp=get_vector(d, "physics.equality_solimp", path, 5),
         kp=positive["servo.kp"], kv=positive["servo.kv"], deadband=deadband, latency_frames=latency,
         servo_ranges=ranges,
@@ -343,6 +349,8 @@ def apply_config(spec: mujoco.MjSpec, cfg: TwinConfig, geometry: Geometry) -> No
     o.cone = CONES[cfg.cone]
     o.iterations = cfg.iterations
     o.ls_iterations = cfg.ls_iterations
+    island = int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    o.disableflags = (o.disableflags & ~island) if cfg.islands else (o.disableflags | island)
     servo_joints = set(geometry.joint_names)
     for joint in spec.joints:
         if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
