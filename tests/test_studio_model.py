@@ -58,7 +58,7 @@ def test_unreachable_request_keeps_last_valid_pose(geometry, servos):
     ps = PoseState(geometry, servos, [0.083, 0.0, 0.005, 0.005])
     pose, joints = ps.pose.copy(), ps.joints.copy()
     with pytest.raises(StudioError, match="unreachable.*leg 1"):
-        ps.set_ik("stepp_diff_1", 0.035)  # hip_z 83 mm: the foot cannot get 35 mm ahead
+        ps.set_ik("stepp_diff_1", 0.035)  # hip_z 83 mm: the foot cannot get 35 mm behind its hip end
     with pytest.raises(StudioError, match="unreachable"):
         ps.set_ik("hip_z", 0.2)  # taller than the stretched legs
     with pytest.raises(StudioError, match="δ12 .*outside its limits"):
@@ -72,7 +72,11 @@ def test_unreachable_request_keeps_last_valid_pose(geometry, servos):
 
 
 def test_pose_outside_the_servo_calibration_is_refused(geometry, servos):
-    narrow = replace(servos, pulse_max=servos.pulse_max - np.array([0, 50, 0, 0]))  # δ12 cannot reach 45°
+    cut = np.array([0, 50, 0, 0])  # 50 µs off the end of δ12's range where it reaches 45°
+    at_45 = servos.to_pulse(geometry.upper)[1]  # whichever way the servo is mounted
+    narrow = (replace(servos, pulse_max=servos.pulse_max - cut) if at_45 == servos.pulse_max[1]
+              else replace(servos, pulse_min=servos.pulse_min + cut))
+    assert narrow.grid(1).max() < geometry.upper[1] - 0.05  # δ12 cannot reach 45°
     ps = PoseState(geometry, narrow, [0.083, 0.0, 0.005, 0.005])
     joints = ps.joints.copy()
     with pytest.raises(StudioError, match="no servo pulse.*right_knee_joint"):
@@ -267,14 +271,14 @@ def test_invalid_save_leaves_the_file_untouched(doc, gait_file, geometry):
 
 def test_unreachable_keyframe_in_file_opens_but_does_not_save(tmp_path, geometry, servos):
     p = tmp_path / "bad.yaml"
-    p.write_text(PAPER.read_text().replace("stepp_diff_1: -0.0149", "stepp_diff_1: -0.0150"))
+    p.write_text(PAPER.read_text().replace("stepp_diff_1: 0.014967", "stepp_diff_1: 0.0150"))
     d = GaitDocument(p, geometry, servos)
     with pytest.raises(StudioError, match="keyframe 'lean_left' is unreachable"):
         d.sequence("real")
     with pytest.raises(StudioError, match="not saved.*lean_left"):
         d.save()
     d.select(3)
-    d.set_pose([0.083, -0.3, -0.0149, 0.005])  # fix it in the studio
+    d.set_pose([0.083, -0.3, 0.0149, -0.005])  # fix it in the studio
     d.save()
     load_gait(p).joint_sequence("real", geometry=geometry)
 
@@ -299,20 +303,20 @@ def test_urdf_matches_the_kinematics(body, geometry):
     body.urdf.update_cfg(body.cfg(q))
     for i, (foot, hip_y) in enumerate((("right_foot", -geometry.l3 / 2), ("left_foot", geometry.l3 / 2))):
         t = body.urdf.get_transform(foot)
-        assert t[0, 3] == pytest.approx(pose[2 + i], abs=1e-9)  # stepp_diff_i (eqs. 2, 3)
+        assert t[0, 3] == pytest.approx(-pose[2 + i], abs=1e-9)  # hip end x (0) - foot x = stepp_diff_i (eqs. 2, 3)
         assert t[1, 3] == pytest.approx(hip_y, abs=1e-9)
         np.testing.assert_allclose(t[:3, :3], np.eye(3), atol=1e-9)  # parallel linkage: foot parallel to hip
 
 
 def test_stand_places_soles_on_the_floor_and_gcom(body, geometry, servos):
-    level = body.stand(inverse([0.083, 0.0, 0.005, 0.005], geometry, servos=servos), 0.0)
+    level = body.stand(inverse([0.083, 0.0, -0.005, -0.005], geometry, servos=servos), 0.0)
     assert level.feet_low.min() == pytest.approx(0.0, abs=1e-12)
     assert len(level.support) == 2  # both feet touch
     (r0, r1), (l0, l1) = level.support
     assert r0[1] < 0 < l0[1] and r0[0] < r1[0]
     assert abs(level.gcom[1]) < 1e-9  # symmetric stance: gCoM on the centre line
     assert r0[0] < level.gcom[0] < r1[0]
-    lean = body.stand(inverse([0.083, 0.3, 0.005, 0.005], geometry, servos=servos), 0.3)
+    lean = body.stand(inverse([0.083, 0.3, -0.005, -0.005], geometry, servos=servos), 0.3)
     np.testing.assert_allclose(lean.base_rotation, rot_x(0.3))
     np.testing.assert_allclose(level.feet[:, :2].mean(axis=0), 0.0, atol=1e-12)  # feet centred on the origin
     np.testing.assert_allclose(lean.feet[:, :2].mean(axis=0), 0.0, atol=1e-12)

@@ -5,10 +5,10 @@
 
 #define WS_SERVO_COUNT 4
 /* Servo order (= JOINT_NAMES): right_hip_joint, right_knee_joint, left_hip_joint, left_knee_joint */
-#define WS_PULSE_MIN_INIT {1050, 1450, 1450, 1050}   /* us, hard limits */
-#define WS_PULSE_MAX_INIT {1650, 2000, 2000, 1450}
+#define WS_PULSE_MIN_INIT {1450, 1050, 1050, 1450}   /* us, hard limits */
+#define WS_PULSE_MAX_INIT {2000, 1450, 1650, 2000}
 #define WS_PULSE_RANGE_MAX 600
-#define WS_HOME_PULSE_INIT {1650, 1450, 1450, 1450}   /* us, every joint at 0 rad (clipped to the limits) */
+#define WS_HOME_PULSE_INIT {1450, 1450, 1650, 1450}   /* us, every joint at 0 rad (clipped to the limits) */
 #define WS_FRAME_PERIOD_US 20000
 #define WS_CONFIG_MAX_KEYFRAMES 100   /* sequence.max_keyframes */
 
