@@ -49,8 +49,9 @@ servo:
 mimic:
   armature: 1.0e-6       # kg m^2, regularises the light parallel-link joints
   damping: 1.0e-4        # N m s / rad, pivot friction
-# The standing keyframe (IK variables, the paper's idle pose "stand up"): hip_z m, alpha rad, stepp_diff_i m.
-standing: {hip_z: 0.083, alpha: 0.0, stepp_diff_1: 0.005, stepp_diff_2: 0.005}
+# The standing keyframe (IK variables, the paper's idle pose "stand up"): hip_z m, alpha rad, stepp_diff_i m
+# (hip-end x minus foot x: each foot 5 mm ahead of its hip end; delta = -37.2/30.3 deg, FACTS.md).
+standing: {hip_z: 0.083, alpha: 0.0, stepp_diff_1: -0.005, stepp_diff_2: -0.005}
 # A run ends early with `fell` when the hip bar tilts past fall_tilt from upright or its centre
 # drops below fall_height; `blew_up` when the state turns non-finite or MuJoCo reports bad accelerations.
 fall_tilt: 1.0           # rad (57 deg); the gait leans |alpha| <= 0.3 rad

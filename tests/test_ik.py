@@ -39,7 +39,8 @@ def test_forward_hand_computed(geometry):
     # both legs folded symmetric: l = 2 * 0.05 cos 45 deg, stepp_diff = 0
     np.testing.assert_allclose(forward([-QUARTER, QUARTER, -QUARTER, QUARTER], g),
                                [0.1 * math.cos(QUARTER), 0.0, 0.0, 0.0], atol=1e-15)
-    # right upper link swung back 45 deg, lower vertical: l1 = 0.05 (1 + cos 45), stepp_diff_1 = -0.05 sin 45
+    # right upper link swung forward 45 deg (the knee ahead), lower vertical: l1 = 0.05 (1 + cos 45),
+    # stepp_diff_1 = hip end x - foot x = -0.05 sin 45 (the foot ahead)
     p = forward([-QUARTER, 0, 0, 0], g)
     l1 = 0.05 * (1 + math.sqrt(0.5))
     assert p[2] == pytest.approx(-0.05 * math.sqrt(0.5), abs=1e-15)
@@ -119,7 +120,7 @@ def test_property_round_trip_whole_joint_space(u):
     ([0.120, 0.0, 0.0, 0.0], r"leg 1 \(right\).*more than the stretched leg"),
     ([0.060, 0.0, 0.0, 0.0], r"leg 1 \(right\).*delta11 = .* outside its limits"),
     ([0.090, 0.0, 0.0, 0.040], r"leg 2 \(left\).*delta21 = .* outside its limits"),
-    ([0.078, -0.3, 0.02, -0.02], r"leg 2 \(left\)"),  # the authors' unreachable slide_back_left
+    ([0.078, -0.3, -0.02, 0.02], r"leg 2 \(left\)"),  # the authors' unreachable slide_back_left (their +2.0 cm)
 ])
 def test_unreachable_rejected(geometry, pose, match):
     for method in ("grid", "analytic"):

@@ -227,9 +227,11 @@ def test_paper_plan_maps_to_reachable_keyframes(geometry):
     assert tk.poses[0, 1] == pytest.approx(0.0, abs=1e-9)
     assert tk.support[1] == "right" and tk.poses[1, 1] > 0.05
     assert tk.support[3] == "left" and tk.poses[3, 1] < -0.05
-    # stepp_diff of the support foot = x scale * (p*_x - CoM x) at mid-stance of phase 1 (left).
+    # stepp_diff of the support foot = x scale * (CoM x - p*_x) at mid-stance of phase 1 (left):
+    # hip-end x minus foot x, the IK's sign (docs/sequence.md).
     pos, _, _ = res.state(np.array([1.5 * res.t_sup]))
-    assert tk.poses[3, 3] == pytest.approx(cfg.x_scale * (res.modified[1, 0] - pos[0, 0]))
+    assert tk.poses[3, 3] == pytest.approx(cfg.x_scale * (pos[0, 0] - res.modified[1, 0]))
+    assert abs(tk.poses[3, 3]) > 1e-4  # not a case where the sign cannot show
     seq = tk.joint_sequence().validate(geometry)
     assert len(seq) == len(tk)
 

@@ -117,7 +117,7 @@ def test_studio_in_chromium(studio, page, ros_node, geometry, servos):
     alpha.focus()
     for _ in range(50):
         alpha.press("ArrowRight")
-    pose = np.array([0.081, 0.05, 0.005, 0.005])
+    pose = np.array([0.081, 0.05, -0.005, -0.005])  # stand_up's feet, 5 mm ahead of the hip ends
     q = inverse(pose, geometry, method="grid", servos=servos)
     pulses = servos.to_pulse(q)
     wait_until(lambda: f"{q[0]:+.4f}" in joint_row(page, "δ11 right_hip"),
@@ -131,11 +131,11 @@ def test_studio_in_chromium(studio, page, ros_node, geometry, servos):
 
     # an unreachable request: stepp_diff_1 to its maximum at this height is shown as such, nothing moves
     with pytest.raises(UnreachableError):
-        inverse([0.081, 0.05, 0.0354, 0.005], geometry)
+        inverse([0.081, 0.05, 0.0354, -0.005], geometry)
     sd1.focus()
     sd1.press("End")
     page.get_by_text("unreachable").first.wait_for()
-    wait_until(lambda: float(sd1.get_attribute("aria-valuenow")) == pytest.approx(0.005), what="slider reset")
+    wait_until(lambda: float(sd1.get_attribute("aria-valuenow")) == pytest.approx(-0.005), what="slider reset")
     assert f"{q[0]:+.4f}" in joint_row(page, "δ11 right_hip")
     page.screenshot(path=str(ARTIFACTS / "studio_unreachable.png"))
 

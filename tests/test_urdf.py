@@ -51,11 +51,12 @@ def test_joint_structure_two_servos_and_six_mimics_per_leg(robot, geometry):
         np.testing.assert_allclose([j.limit.lower, j.limit.upper], [lo, hi])
         assert j.limit.effort == pytest.approx(geometry.max_torque)
         assert j.limit.velocity == pytest.approx(geometry.max_speed)
-        np.testing.assert_allclose(j.axis, [0, -1, 0])
+        np.testing.assert_allclose(j.axis, [0, 1, 0])  # positive δ moves the foot toward -x (authors' sign)
 
 
 def test_feet_follow_forward_kinematics_and_stay_parallel(robot, geometry):
-    """Foot relative to its hip end = (stepp_diff_i, 0, -l_i), l_i from forward() via eqs. 6 and 9."""
+    """Hip end relative to its foot = (stepp_diff_i, 0, l_i), l_i from forward() via eqs. 6 and 9; the knees
+    point to +x (forward) for every angle inside the limits, as on the authors' robot (docs/sequence.md)."""
     rng = np.random.default_rng(4)
     offset = np.array(D.load_parts()["support_offset"])
     for q in rng.uniform(geometry.lower, geometry.upper, size=(50, 4)):
@@ -66,10 +67,13 @@ def test_feet_follow_forward_kinematics_and_stay_parallel(robot, geometry):
         for side, sign, step, length in (("right", -1, s1, l1), ("left", 1, s2, l2)):
             foot = robot.get_transform(f"{side}_foot", "base_link")
             hip_end = np.array([0.0, sign * geometry.l3 / 2, 0.0])
-            np.testing.assert_allclose(foot[:3, 3] - hip_end, [step, 0.0, -length], atol=1e-9)
+            np.testing.assert_allclose(hip_end - foot[:3, 3], [step, 0.0, length], atol=1e-9)
             np.testing.assert_allclose(foot[:3, :3], np.eye(3), atol=1e-9)  # parallel to the hip bar
             knee = robot.get_transform(f"{side}_knee_link", "base_link")
             np.testing.assert_allclose(knee[:3, :3], np.eye(3), atol=1e-9)
+            # the knee lies ahead of the hip-end-to-foot line (upper link leans forward, lower link back)
+            t = (knee[2, 3] - hip_end[2]) / (foot[2, 3] - hip_end[2])
+            assert knee[0, 3] >= hip_end[0] + t * (foot[0, 3] - hip_end[0]) - 1e-12
             # the cut parallelograms close: each pin sits on the support pivot of the next body
             pin = robot.get_transform(f"{side}_upper_pin", "base_link")
             np.testing.assert_allclose(pin[:3, 3], knee[:3, 3] + offset, atol=1e-9)

@@ -307,112 +307,112 @@
     <origin xyz="0 -0.035 0" rpy="0 0 0" />
     <parent link="base_link" />
     <child link="right_upper_link" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <limit lower="-0.785398163" upper="0" effort="0.2" velocity="0.872664626" />
   </joint>
   <joint name="right_knee_parallel_joint" type="continuous">
     <origin xyz="0 0 -0.05" rpy="0 0 0" />
     <parent link="right_upper_link" />
     <child link="right_knee_link" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="right_hip_joint" multiplier="-1" offset="0" />
   </joint>
   <joint name="right_knee_joint" type="revolute">
     <origin xyz="0 0 0" rpy="0 0 0" />
     <parent link="right_knee_link" />
     <child link="right_lower_link" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <limit lower="0" upper="0.785398163" effort="0.2" velocity="0.872664626" />
   </joint>
   <joint name="right_foot_parallel_joint" type="continuous">
     <origin xyz="0 0 -0.05" rpy="0 0 0" />
     <parent link="right_lower_link" />
     <child link="right_foot" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="right_knee_joint" multiplier="-1" offset="0" />
   </joint>
   <joint name="right_upper_support_joint" type="continuous">
     <origin xyz="-0.01 -0.035 0" rpy="0 0 0" />
     <parent link="base_link" />
     <child link="right_upper_support" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="right_hip_joint" multiplier="1" offset="0" />
   </joint>
   <joint name="right_upper_pin_joint" type="continuous">
     <origin xyz="0 0 -0.05" rpy="0 0 0" />
     <parent link="right_upper_support" />
     <child link="right_upper_pin" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="right_hip_joint" multiplier="-1" offset="0" />
   </joint>
   <joint name="right_lower_support_joint" type="continuous">
     <origin xyz="-0.01 0 0" rpy="0 0 0" />
     <parent link="right_knee_link" />
     <child link="right_lower_support" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="right_knee_joint" multiplier="1" offset="0" />
   </joint>
   <joint name="right_lower_pin_joint" type="continuous">
     <origin xyz="0 0 -0.05" rpy="0 0 0" />
     <parent link="right_lower_support" />
     <child link="right_lower_pin" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="right_knee_joint" multiplier="-1" offset="0" />
   </joint>
   <joint name="left_hip_joint" type="revolute">
     <origin xyz="0 0.035 0" rpy="0 0 0" />
     <parent link="base_link" />
     <child link="left_upper_link" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <limit lower="-0.785398163" upper="0" effort="0.2" velocity="0.872664626" />
   </joint>
   <joint name="left_knee_parallel_joint" type="continuous">
     <origin xyz="0 0 -0.05" rpy="0 0 0" />
     <parent link="left_upper_link" />
     <child link="left_knee_link" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="left_hip_joint" multiplier="-1" offset="0" />
   </joint>
   <joint name="left_knee_joint" type="revolute">
     <origin xyz="0 0 0" rpy="0 0 0" />
     <parent link="left_knee_link" />
     <child link="left_lower_link" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <limit lower="0" upper="0.785398163" effort="0.2" velocity="0.872664626" />
   </joint>
   <joint name="left_foot_parallel_joint" type="continuous">
     <origin xyz="0 0 -0.05" rpy="0 0 0" />
     <parent link="left_lower_link" />
     <child link="left_foot" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="left_knee_joint" multiplier="-1" offset="0" />
   </joint>
   <joint name="left_upper_support_joint" type="continuous">
     <origin xyz="-0.01 0.035 0" rpy="0 0 0" />
     <parent link="base_link" />
     <child link="left_upper_support" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="left_hip_joint" multiplier="1" offset="0" />
   </joint>
   <joint name="left_upper_pin_joint" type="continuous">
     <origin xyz="0 0 -0.05" rpy="0 0 0" />
     <parent link="left_upper_support" />
     <child link="left_upper_pin" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="left_hip_joint" multiplier="-1" offset="0" />
   </joint>
   <joint name="left_lower_support_joint" type="continuous">
     <origin xyz="-0.01 0 0" rpy="0 0 0" />
     <parent link="left_knee_link" />
     <child link="left_lower_support" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="left_knee_joint" multiplier="1" offset="0" />
   </joint>
   <joint name="left_lower_pin_joint" type="continuous">
     <origin xyz="0 0 -0.05" rpy="0 0 0" />
     <parent link="left_lower_support" />
     <child link="left_lower_pin" />
-    <axis xyz="0 -1 0" />
+    <axis xyz="0 1 0" />
     <mimic joint="left_knee_joint" multiplier="-1" offset="0" />
   </joint>
 </robot>

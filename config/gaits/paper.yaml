@@ -1,26 +1,30 @@
 # The paper's walking gait: eight keyframes in IK variables (paper, section II-E, Fig. 8), from the
-# authors' workspace (../shared/FACTS.md), converted to SI and to the project's sign convention:
+# authors' workspace (../shared/FACTS.md, commit 839e65b), converted to SI in the authors' sign convention:
 #   hip_z [m]        hip-centre height (= CoM_z, paper eq. 5)
 #   alpha [rad]      roll of the hip bar about +x; alpha > 0 leans the body right, over the right foot
-#   stepp_diff_i [m] x of foot i minus x of its hip end (i = 1 right, 2 left), positive = foot ahead
-# Conversion from the authors' [alpha, x_com, step_diff, z] (cm): x_com is the CoM's x relative to
-# the foot, so stepp_diff_1 = -(x_com + step_diff[0]); their solver mirrored the left leg, so
-# stepp_diff_2 = +step_diff[1]. With this reading both legs swing forward while unloaded and the
-# loaded foot slides back under the body (docs/gait.md traces one cycle).
+#   stepp_diff_i [m] x of the hip end of leg i minus x of foot i (i = 1 right, 2 left), = sum_j l_ij sin delta_ij
+#                    (eqs. 2, 3); > 0 = foot behind its hip end, positive delta moves the foot toward -x
+# Conversion from the authors' [alpha, x_com, step_diff, z] (cm): their solver feeds x_com + step_diff[0]
+# to eq. 2 of their d[1] leg (the eq.-6 leg, the right one here) and -step_diff[1] to eq. 3 of their d[0]
+# leg, so with step_diff[0] = 0: stepp_diff_1 = x_com + step_diff[0], stepp_diff_2 = -step_diff[1].
+# The IK then gives their joint angles and, through config/servos.yaml, their pulses
+# (tests/test_authors_poses.py; docs/sequence.md, "The authors' poses").
 # Two authors' values are outside the joint limits (their grid search silently returned the nearest
-# pose); the values below are the nearest reachable ones:
-#   lean_left:       stepp_diff_1 -0.0150 -> -0.0149 (l_1 = 9.77 cm needs delta12 >= 0)
-#   slide_back_left: stepp_diff_2 -0.0200 ->  0.0    (l_2 = 7.08 cm is the folded leg: |stepp_diff_2| <= 0.01 mm)
+# pose, marked * in FACTS' table); the values below are the nearest reachable ones, as their search found:
+#   lean_left:       stepp_diff_1 0.0150 -> 0.014967 (l_1 = 9.771 cm: delta11 at its limit 0, delta12 = 17.42 deg;
+#                    they got 1.497 cm, angles 0.0, 17.4)
+#   slide_back_left: stepp_diff_2 0.0200 -> 0.000109 (l_2 = 7.082 cm is the nearly folded leg, |stepp_diff_2|
+#                    <= 0.1095 mm; delta22 at its limit 45 deg, delta21 = -44.82 deg; they got +0.011 cm, -44.8, 45.0)
 name: paper
 keyframes:
-  stand_up:          {hip_z: 0.083, alpha: 0.0,  stepp_diff_1: 0.005,   stepp_diff_2: 0.005}
-  lean_right_first:  {hip_z: 0.083, alpha: 0.3,  stepp_diff_1: 0.005,   stepp_diff_2: 0.005}
-  slide_back_first:  {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,     stepp_diff_2: 0.020}
-  lean_left:         {hip_z: 0.083, alpha: -0.3, stepp_diff_1: -0.0149, stepp_diff_2: 0.005}
-  slide_back_left:   {hip_z: 0.078, alpha: -0.3, stepp_diff_1: 0.020,   stepp_diff_2: 0.0}
-  lean_right:        {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,     stepp_diff_2: -0.020}
-  slide_back_right:  {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,     stepp_diff_2: 0.0}
-  stand_down:        {hip_z: 0.083, alpha: 0.0,  stepp_diff_1: 0.005,   stepp_diff_2: 0.005}
+  stand_up:          {hip_z: 0.083, alpha: 0.0,  stepp_diff_1: -0.005,   stepp_diff_2: -0.005}
+  lean_right_first:  {hip_z: 0.083, alpha: 0.3,  stepp_diff_1: -0.005,   stepp_diff_2: -0.005}
+  slide_back_first:  {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,      stepp_diff_2: -0.020}
+  lean_left:         {hip_z: 0.083, alpha: -0.3, stepp_diff_1: 0.014967, stepp_diff_2: -0.005}
+  slide_back_left:   {hip_z: 0.078, alpha: -0.3, stepp_diff_1: -0.020,   stepp_diff_2: 0.000109}
+  lean_right:        {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,      stepp_diff_2: 0.020}
+  slide_back_right:  {hip_z: 0.078, alpha: 0.3,  stepp_diff_1: 0.0,      stepp_diff_2: 0.0}
+  stand_down:        {hip_z: 0.083, alpha: 0.0,  stepp_diff_1: -0.005,   stepp_diff_2: -0.005}
 
 # Played as: start once, cycle `cycles` times, end once.
 sequence:

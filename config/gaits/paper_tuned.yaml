@@ -2,19 +2,21 @@
 # Keyframes lean_right_first, slide_back_first, lean_left, slide_back_left, lean_right, slide_back_right: alpha x0.63, stepp_diff_1 and stepp_diff_2 x1.15, hip_z +0.5 mm
 # (the others, stand_up, stand_down, as in the source). Every candidate passed watschel_ik.inverse (grid IK):
 # unreachable ones were rejected, never clamped.
+# stepp_diff in the authors' sign (hip-end x minus foot x, docs/sequence.md): the signs were flipped with
+# paper.yaml's, the values are the ones the search found (lean_left from paper.yaml's earlier 0.0149, x1.15).
 # Search: cross-entropy, seed 2, 40 generations x 24, elite 6, durations [0.02, 0.5] s, alpha_scale [0.5, 1.2],
 # step_scale [0.5, 1.3], hip_z_offset [-0.005, 0.005] m, generation 0 around profile 'sim' (log-std 0.2), foot default.
 # Score (worst 5 s distance over 7 twins, nominal and friction/mass/servo speed x0.9/x1.1): 56.2 mm; nominal 79.7 mm in 5 s = 1.59 cm/s.
 name: paper_tuned
 keyframes:
-  stand_up:         {hip_z: 0.083, alpha: 0, stepp_diff_1: 0.005, stepp_diff_2: 0.005}
-  lean_right_first: {hip_z: 0.0835, alpha: 0.189, stepp_diff_1: 0.00575, stepp_diff_2: 0.00575}
-  slide_back_first: {hip_z: 0.0785, alpha: 0.189, stepp_diff_1: 0, stepp_diff_2: 0.023}
-  lean_left:        {hip_z: 0.0835, alpha: -0.189, stepp_diff_1: -0.017135, stepp_diff_2: 0.00575}
-  slide_back_left:  {hip_z: 0.0785, alpha: -0.189, stepp_diff_1: 0.023, stepp_diff_2: 0}
-  lean_right:       {hip_z: 0.0785, alpha: 0.189, stepp_diff_1: 0, stepp_diff_2: -0.023}
+  stand_up:         {hip_z: 0.083, alpha: 0, stepp_diff_1: -0.005, stepp_diff_2: -0.005}
+  lean_right_first: {hip_z: 0.0835, alpha: 0.189, stepp_diff_1: -0.00575, stepp_diff_2: -0.00575}
+  slide_back_first: {hip_z: 0.0785, alpha: 0.189, stepp_diff_1: 0, stepp_diff_2: -0.023}
+  lean_left:        {hip_z: 0.0835, alpha: -0.189, stepp_diff_1: 0.017135, stepp_diff_2: -0.00575}
+  slide_back_left:  {hip_z: 0.0785, alpha: -0.189, stepp_diff_1: -0.023, stepp_diff_2: 0}
+  lean_right:       {hip_z: 0.0785, alpha: 0.189, stepp_diff_1: 0, stepp_diff_2: 0.023}
   slide_back_right: {hip_z: 0.0785, alpha: 0.189, stepp_diff_1: 0, stepp_diff_2: 0}
-  stand_down:       {hip_z: 0.083, alpha: 0, stepp_diff_1: 0.005, stepp_diff_2: 0.005}
+  stand_down:       {hip_z: 0.083, alpha: 0, stepp_diff_1: -0.005, stepp_diff_2: -0.005}
 
 sequence:
   start: [stand_up, lean_right_first, slide_back_first]

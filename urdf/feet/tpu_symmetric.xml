@@ -48,20 +48,20 @@
       <site name="imu" size="0.004 0 0" group="4" />
       <body name="right_upper_link" pos="0 -0.035 0">
         <inertial pos="0 -0.00400000007 -0.0250000006" mass="0.00230144015" fullinertia="6.4823901e-07 6.57444772e-07 1.53429354e-08 0 0 0" />
-        <joint name="right_hip_joint" range="-0.785398163 0" actuatorfrcrange="-0.2 0.2" armature="0.0002" damping="0.001" axis="0 -1 0" />
+        <joint name="right_hip_joint" range="-0.785398163 0" actuatorfrcrange="-0.2 0.2" armature="0.0002" damping="0.001" axis="0 1 0" />
         <geom name="right_upper_link_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.95 0.55 0.1 1" mesh="right_upper_link" />
         <body name="right_knee_link" pos="0 0 -0.05">
           <inertial pos="0 0.00774114941 0" mass="0.01106336" fullinertia="1.16614841e-06 6.34314295e-07 1.50356599e-06 0 0 0" />
-          <joint name="right_knee_parallel_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+          <joint name="right_knee_parallel_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
           <geom name="right_knee_link_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.95 0.55 0.1 1" mesh="right_knee_bracket" />
           <geom name="right_knee_link_visual_1" class="visual" quat="1 0 0 0" type="mesh" rgba="0.15 0.3 0.75 1" mesh="right_knee_servo" />
           <body name="right_lower_link">
             <inertial pos="0 -0.00400000007 -0.0250000006" mass="0.00230144015" fullinertia="6.4823901e-07 6.57444772e-07 1.53429354e-08 0 0 0" />
-            <joint name="right_knee_joint" range="0 0.785398163" actuatorfrcrange="-0.2 0.2" armature="0.0002" damping="0.001" axis="0 -1 0" />
+            <joint name="right_knee_joint" range="0 0.785398163" actuatorfrcrange="-0.2 0.2" armature="0.0002" damping="0.001" axis="0 1 0" />
             <geom name="right_lower_link_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.95 0.55 0.1 1" mesh="right_lower_link" />
             <body name="right_foot" pos="0 0 -0.05">
               <inertial pos="0 0 -0.004606297556090106" mass="0.010960978168850227" fullinertia="4.889148279766997e-07 1.929145559587929e-06 2.2590996943720724e-06 0 0 0" />
-              <joint name="right_foot_parallel_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+              <joint name="right_foot_parallel_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
               <geom name="right_foot_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.8 0.1 0.1 1" mesh="right_foot_tpu_symmetric" />
               <geom name="right_foot_collision" class="foot" quat="1 0 0 0" type="mesh" rgba="0.5 0.5 0.5 0.5" mesh="right_foot_tpu_symmetric" />
               <site name="right_foot_site" size="0.003 0 0" group="4" />
@@ -70,11 +70,11 @@
           </body>
           <body name="right_lower_support" pos="-0.01 0 0">
             <inertial pos="0 -0.00899999985 -0.0250000006" mass="0.000863040072" fullinertia="2.42586194e-07 2.43089634e-07 1.79800027e-09 0 0 0" />
-            <joint name="right_lower_support_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+            <joint name="right_lower_support_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
             <geom name="right_lower_support_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.75 0.45 0.1 1" mesh="right_lower_support" />
             <body name="right_lower_pin" pos="0 0 -0.05">
               <inertial pos="0 -0.00900000008 0" mass="5.57999997e-05" fullinertia="1.58099995e-10 8.3700001e-11 1.58099995e-10 0 0 0" />
-              <joint name="right_lower_pin_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+              <joint name="right_lower_pin_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
               <geom name="right_lower_pin_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.75 0.45 0.1 1" mesh="right_lower_pin" />
             </body>
           </body>
@@ -82,30 +82,30 @@
       </body>
       <body name="right_upper_support" pos="-0.01 -0.035 0">
         <inertial pos="0 -0.00899999985 -0.0250000006" mass="0.000863040072" fullinertia="2.42586194e-07 2.43089634e-07 1.79800027e-09 0 0 0" />
-        <joint name="right_upper_support_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+        <joint name="right_upper_support_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
         <geom name="right_upper_support_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.75 0.45 0.1 1" mesh="right_upper_support" />
         <body name="right_upper_pin" pos="0 0 -0.05">
           <inertial pos="0 -0.00900000008 0" mass="5.57999997e-05" fullinertia="1.58099995e-10 8.3700001e-11 1.58099995e-10 0 0 0" />
-          <joint name="right_upper_pin_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+          <joint name="right_upper_pin_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
           <geom name="right_upper_pin_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.75 0.45 0.1 1" mesh="right_upper_pin" />
         </body>
       </body>
       <body name="left_upper_link" pos="0 0.035 0">
         <inertial pos="0 0.00400000007 -0.0250000006" mass="0.00230144015" fullinertia="6.4823901e-07 6.57444772e-07 1.53429354e-08 0 0 0" />
-        <joint name="left_hip_joint" range="-0.785398163 0" actuatorfrcrange="-0.2 0.2" armature="0.0002" damping="0.001" axis="0 -1 0" />
+        <joint name="left_hip_joint" range="-0.785398163 0" actuatorfrcrange="-0.2 0.2" armature="0.0002" damping="0.001" axis="0 1 0" />
         <geom name="left_upper_link_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.95 0.55 0.1 1" mesh="left_upper_link" />
         <body name="left_knee_link" pos="0 0 -0.05">
           <inertial pos="0 -0.00774114941 0" mass="0.01106336" fullinertia="1.16614841e-06 6.34314295e-07 1.50356599e-06 0 0 0" />
-          <joint name="left_knee_parallel_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+          <joint name="left_knee_parallel_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
           <geom name="left_knee_link_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.95 0.55 0.1 1" mesh="left_knee_bracket" />
           <geom name="left_knee_link_visual_1" class="visual" quat="1 0 0 0" type="mesh" rgba="0.15 0.3 0.75 1" mesh="left_knee_servo" />
           <body name="left_lower_link">
             <inertial pos="0 0.00400000007 -0.0250000006" mass="0.00230144015" fullinertia="6.4823901e-07 6.57444772e-07 1.53429354e-08 0 0 0" />
-            <joint name="left_knee_joint" range="0 0.785398163" actuatorfrcrange="-0.2 0.2" armature="0.0002" damping="0.001" axis="0 -1 0" />
+            <joint name="left_knee_joint" range="0 0.785398163" actuatorfrcrange="-0.2 0.2" armature="0.0002" damping="0.001" axis="0 1 0" />
             <geom name="left_lower_link_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.95 0.55 0.1 1" mesh="left_lower_link" />
             <body name="left_foot" pos="0 0 -0.05">
               <inertial pos="0 0 -0.004606297556090106" mass="0.010960978168850227" fullinertia="4.889148279766997e-07 1.929145559587929e-06 2.2590996943720724e-06 0 0 0" />
-              <joint name="left_foot_parallel_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+              <joint name="left_foot_parallel_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
               <geom name="left_foot_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.8 0.1 0.1 1" mesh="left_foot_tpu_symmetric" />
               <geom name="left_foot_collision" class="foot" quat="1 0 0 0" type="mesh" rgba="0.5 0.5 0.5 0.5" mesh="left_foot_tpu_symmetric" />
               <site name="left_foot_site" size="0.003 0 0" group="4" />
@@ -114,11 +114,11 @@
           </body>
           <body name="left_lower_support" pos="-0.01 0 0">
             <inertial pos="0 0.00899999985 -0.0250000006" mass="0.000863040072" fullinertia="2.42586194e-07 2.43089634e-07 1.79800027e-09 0 0 0" />
-            <joint name="left_lower_support_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+            <joint name="left_lower_support_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
             <geom name="left_lower_support_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.75 0.45 0.1 1" mesh="left_lower_support" />
             <body name="left_lower_pin" pos="0 0 -0.05">
               <inertial pos="0 0.00900000008 0" mass="5.57999997e-05" fullinertia="1.58099995e-10 8.3700001e-11 1.58099995e-10 0 0 0" />
-              <joint name="left_lower_pin_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+              <joint name="left_lower_pin_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
               <geom name="left_lower_pin_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.75 0.45 0.1 1" mesh="left_lower_pin" />
             </body>
           </body>
@@ -126,11 +126,11 @@
       </body>
       <body name="left_upper_support" pos="-0.01 0.035 0">
         <inertial pos="0 0.00899999985 -0.0250000006" mass="0.000863040072" fullinertia="2.42586194e-07 2.43089634e-07 1.79800027e-09 0 0 0" />
-        <joint name="left_upper_support_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+        <joint name="left_upper_support_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
         <geom name="left_upper_support_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.75 0.45 0.1 1" mesh="left_upper_support" />
         <body name="left_upper_pin" pos="0 0 -0.05">
           <inertial pos="0 0.00900000008 0" mass="5.57999997e-05" fullinertia="1.58099995e-10 8.3700001e-11 1.58099995e-10 0 0 0" />
-          <joint name="left_upper_pin_joint" armature="1e-06" damping="0.0001" axis="0 -1 0" />
+          <joint name="left_upper_pin_joint" armature="1e-06" damping="0.0001" axis="0 1 0" />
           <geom name="left_upper_pin_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.75 0.45 0.1 1" mesh="left_upper_pin" />
         </body>
       </body>
@@ -168,6 +168,6 @@
     <actuatorfrc actuator="left_knee_joint_act" name="left_knee_joint_torque" />
   </sensor>
   <keyframe>
-    <key name="stand" qpos="0 0 0.09299999962725021 1 0 0 0 -0.5288172837949039 0.5288172837949039 0.6491537861049232 -0.6491537861049232 0.6491537861049232 -0.6491537861049232 -0.5288172837949039 0.5288172837949039 -0.5288172837949039 0.5288172837949039 0.6491537861049232 -0.6491537861049232 0.6491537861049232 -0.6491537861049232 -0.5288172837949039 0.5288172837949039" ctrl="-0.5288172837949039 0.6491537861049232 -0.5288172837949039 0.6491537861049232" />
+    <key name="stand" qpos="0 0 0.09299999962725021 1 0 0 0 -0.6491537861049232 0.6491537861049232 0.5288172837949039 -0.5288172837949039 0.5288172837949039 -0.5288172837949039 -0.6491537861049232 0.6491537861049232 -0.6491537861049232 0.6491537861049232 0.5288172837949039 -0.5288172837949039 0.5288172837949039 -0.5288172837949039 -0.6491537861049232 0.6491537861049232" ctrl="-0.6491537861049232 0.5288172837949039 -0.6491537861049232 0.5288172837949039" />
   </keyframe>
 </mujoco>

@@ -35,7 +35,7 @@ def parser(g: Geometry) -> argparse.ArgumentParser:
                                            unit="rad"),
                     help="sideways lean, roll of the hip bar (rad)")
     ap.add_argument("--stepp-diff", type=option(low=-leg, high=leg, unit="m"), nargs=2, metavar=("S1", "S2"),
-                    help="foot x minus hip-end x, right and left (m)")
+                    help="hip-end x minus foot x, right and left (m; > 0: the foot behind)")
     ap.add_argument("--method", choices=METHODS, default="grid",
                     help="grid: the paper's search; lattice: both joints on servo pulses; analytic: closed form")
     ap.add_argument("--forward", type=option(low=-math.pi / 2, high=math.pi / 2, unit="rad"), nargs=4,

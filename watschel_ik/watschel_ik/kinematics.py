@@ -2,9 +2,12 @@
 
 Conventions (REP 103: x forward, y left, z up):
   deltas = [δ11, δ12, δ21, δ22]: absolute link angles from the hip frame's vertical, positive
-  moves the foot toward +x. Leg i hangs from its hip end; foot - hip end = (stepp_diff_i, 0, -l_i).
+  moves the foot toward -x (the authors' convention: their plots draw hip = foot + Σ l sin δ).
+  With upper joints in [-45°, 0] and lower ones in [0, 45°] the knees point to +x (forward, the
+  side the authors' robot walked to). Leg i hangs from its hip end; hip end - foot = (stepp_diff_i, 0, l_i).
   pose = [hip_z, alpha, stepp_diff_1, stepp_diff_2]: hip-centre height, roll of the hip bar
-  (alpha > 0: left end up, the body leans right over the right foot), foot x minus hip-end x.
+  (alpha > 0: left end up, the body leans right over the right foot), hip-end x minus foot x
+  (> 0: the foot is behind its hip end). docs/sequence.md, "The authors' poses", gives the evidence.
 """
 from __future__ import annotations
 

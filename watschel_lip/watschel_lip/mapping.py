@@ -12,8 +12,9 @@ the right leg, 2 the left. docs/lip.md explains the mapping and its assumptions:
 * alpha: the lean that puts the hip centre (the CoM, the hip carries most of the mass) at the
   plan's lateral offset d from the support foot's contact line, both feet on the ground plane:
   d = l3 / (2 cos alpha) - hip_z tan alpha (paper eqs. 4-6);
-* stepp_diff_i = k (x of foot i - x of the CoM): the support foot at p*^(n), the swing foot
-  moving linearly from p*^(n-1) to p*^(n+1) over the phase;
+* stepp_diff_i = k (x of the CoM - x of foot i) (the IK's sign: hip-end x minus foot x, and the hip
+  ends share the hip centre's x): the support foot at p*^(n), the swing foot moving linearly from
+  p*^(n-1) to p*^(n+1) over the phase;
 * hip_z is the given hip_z for every keyframe: z_c scaled (the LIP keeps its height constant;
   the real robot cannot, paper section II-C).
 
@@ -146,8 +147,8 @@ def to_task_keyframes(plan: LipPlan, geometry: Geometry | None = None, hip_z=0.0
         right = sides[n] == "right"
         d = k_lat * (pos[i, 1] - p[n, 1]) * (1.0 if right else -1.0)
         alpha = lean_for_offset(d, hip_z, geom.l3) * (1.0 if right else -1.0)
-        sd_support = k_len * (p[n, 0] - pos[i, 0])
-        sd_swing = k_len * (swing_x - pos[i, 0])
+        sd_support = k_len * (pos[i, 0] - p[n, 0])  # hip-end x minus foot x (watschel_ik.kinematics)
+        sd_swing = k_len * (pos[i, 0] - swing_x)
         poses[i] = (hip_z, alpha, sd_support, sd_swing) if right else (hip_z, alpha, sd_swing, sd_support)
 
     joints = np.empty_like(poses)

@@ -7,7 +7,7 @@ Outputs: urdf/watschel.urdf and urdf/meshes/*.stl (`generate(out_dir)`; `urdf/ge
 Kinematic model (paper section II-D, Fig. 7): per leg two servo joints and six mimic joints.
 The legs are planar two-link chains in the x-z plane hanging from the hip ends (y = -l3/2 right,
 +l3/2 left). δ_i1 and δ_i2 are ABSOLUTE link angles from the hip frame's vertical (paper eq. 1), so:
-  <side>_hip_joint             base -> upper link, axis (0,-1,0), angle δ_i1           (servo)
+  <side>_hip_joint             base -> upper link, axis (0,1,0), angle δ_i1            (servo)
   <side>_knee_parallel_joint   upper link -> knee bracket, mimic -δ_i1 (bracket stays parallel to the hip)
   <side>_knee_joint            knee bracket -> lower link, angle δ_i2                 (servo)
   <side>_foot_parallel_joint   lower link -> foot, mimic -δ_i2 (foot stays parallel to the hip)
@@ -15,8 +15,10 @@ The legs are planar two-link chains in the x-z plane hanging from the hip ends (
   <side>_upper_pin_joint       upper support -> pin, mimic -δ_i1        } parallelograms, cut open
   <side>_lower_support_joint   knee bracket -> lower support bar, mimic +δ_i2 } into trees (loop-free
   <side>_lower_pin_joint       lower support -> pin, mimic -δ_i2        } chains, paper II-D)
-so foot_i - hip_end_i = (l_i1 sin δ_i1 + l_i2 sin δ_i2, 0, -(l_i1 cos δ_i1 + l_i2 cos δ_i2))
-= (stepp_diff_i, 0, -l_i) (paper eqs. 1-3).
+so hip_end_i - foot_i = (l_i1 sin δ_i1 + l_i2 sin δ_i2, 0, l_i1 cos δ_i1 + l_i2 cos δ_i2)
+= (stepp_diff_i, 0, l_i) (paper eqs. 1-3, the authors' sign: a positive δ moves the foot toward -x).
+With δ_i1 in [-45°, 0] and δ_i2 in [0, 45°] the knees point to +x, as on the authors' robot
+(docs/sequence.md, "The authors' poses").
 """
 from __future__ import annotations
 
@@ -35,7 +37,7 @@ from watschel_core.share import find_share
 
 SIDES = ("right", "left")            # leg index i = 1, 2
 SIDE_SIGN = {"right": -1.0, "left": 1.0}  # y direction of the hip end (and outboard) per side
-AXIS = (0.0, -1.0, 0.0)              # revolute axis: positive δ moves the foot toward +x
+AXIS = (0.0, 1.0, 0.0)               # revolute axis: positive δ moves the foot toward -x, knees point to +x
 FEET_FILE = "feet.yaml"
 PARTS_FILE = "parts.yaml"
 URDF_NAME = "watschel.urdf"

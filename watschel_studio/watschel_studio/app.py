@@ -563,6 +563,6 @@ def foot_designs() -> list[str]:
 _IK_HINTS = {
     "hip_z": "height of the hip centre above the feet (= CoM_z, eq. 5)",
     "alpha": "roll of the hip bar about +x; > 0 leans the body right, over the right foot (eq. 4)",
-    "stepp_diff_1": "x of the right foot minus x of the right hip end; > 0 = foot ahead (eq. 2)",
-    "stepp_diff_2": "x of the left foot minus x of the left hip end; > 0 = foot ahead (eq. 3)",
+    "stepp_diff_1": "x of the right hip end minus x of the right foot; > 0 = foot behind (eq. 2)",
+    "stepp_diff_2": "x of the left hip end minus x of the left foot; > 0 = foot behind (eq. 3)",
 }
