@@ -134,14 +134,15 @@ def test_latency_delays_the_response_by_whole_frames():
 
 
 def test_deadband_ignores_pulse_changes_smaller_than_it():
-    q0 = CAL.to_angle(np.array([1350.0, 1700.0, 1700.0, 1250.0]))   # mid-range pulses
+    mid = (CAL.pulse_min + CAL.pulse_max) // 2   # mid-range pulses of config/servos.yaml
+    q0 = CAL.to_angle(mid.astype(float))
     moved = {}
     for db in (0, 5):
         for dp in (3, 6):
             twin = _bench_twin(NOMINAL.replace(deadband=db))
-            to = CAL.to_angle(np.array([1350.0 + dp, 1700.0, 1700.0, 1250.0]))[0]
+            to = CAL.to_angle(mid + np.array([dp, 0, 0, 0]))[0]
             run = _step(twin, to=to, q0=q0, seconds=0.3)
-            assert np.array_equal(twin.pulses_of_pose(run.target[-1]), [1350 + dp, 1700, 1700, 1250])
+            assert np.array_equal(twin.pulses_of_pose(run.target[-1]), mid + np.array([dp, 0, 0, 0]))
             moved[db, dp] = (run.ctrl[-1, 0] - q0[0]) * CAL.us_per_rad[0]   # µs the set point moved
     assert moved[0, 3] == pytest.approx(3) and moved[0, 6] == pytest.approx(6)
     assert moved[5, 3] == 0 and moved[5, 6] == pytest.approx(6)
@@ -149,7 +150,7 @@ def test_deadband_ignores_pulse_changes_smaller_than_it():
 
 def test_the_torque_limit_binds_when_lifting_too_much():
     """A servo too weak for the hanging leg (1 mN m) cannot hold it; the gain acts as set."""
-    q = np.array([G.lower[0] / 2, G.upper[1], 0.0, 0.0])   # right foot out in front: gravity pulls it back
+    q = np.array([G.lower[0] / 2, G.upper[1], 0.0, 0.0])   # right foot 16 mm behind its hip end: gravity pulls it down
     strong = _bench_twin()
     strong.reset(q)
     held = strong.hold(1.0)
