@@ -3,6 +3,9 @@
 # linear in between. The mounting direction is in the sign of the slope: a mirrored servo
 # simply has its pulses swapped. Pulses outside [pulse_min, pulse_max] are never sent
 # (hard limits, also enforced by the firmware).
+# `watschel-bridge calibrate` measures pulse_a/pulse_b at angle_a/angle_b, sets the limits to the
+# joint ranges of watschel.yaml, stores the calibration in the chip's EEPROM and rewrites this file
+# (comments kept); gen/ws_config.h (make -C firmware gen) is only the firmware's default.
 # Calibrations from the authors' workspace (../shared/FACTS.md, their message channels ch0..ch3);
 # recalibrate for your own servos. Which leg is which (docs/sequence.md, "The authors' poses"):
 # the authors' d[1] leg is the one of paper eq. 6, drawn "Right Leg" in their GUI, so it is the

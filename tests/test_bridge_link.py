@@ -10,8 +10,8 @@ import pytest
 import yaml
 
 from conftest_firmware import ROOT, EmulatedChip
+from watschel_core import protocol as P
 from watschel_core.sequence import KeyframeSequence
-from watschel_servo_bridge import protocol as P
 from watschel_servo_bridge.link import PARAMETERS, Link, ParameterError, Settings, settings
 
 
@@ -38,7 +38,10 @@ def test_settings_take_ints_refuse_nan_and_name_the_parameter():
                       ({"reconnect_min": 2.0, "reconnect_max": 1.0}, "parameter 'reconnect_max' must be in [2, 3600] s"),
                       ({"port": ""}, "parameter 'port' must be a non-empty string"),
                       ({"autoplay": 1}, "parameter 'autoplay' must be true or false"),
-                      ({"on_reset": "reboot"}, "parameter 'on_reset' must be one of 'report', 'upload', 'resume'")]:
+                      ({"on_reset": "reboot"}, "parameter 'on_reset' must be one of 'report', 'upload', 'resume'"),
+                      ({"reset_wait": 10.5}, "parameter 'reset_wait' must be in [0, 10] s, got 10.5"),
+                      ({"reset_wait": -1}, "parameter 'reset_wait' must be in [0, 10] s"),
+                      ({"reset_wait": math.nan}, "parameter 'reset_wait' must be a finite number")]:
         with pytest.raises(ParameterError) as e:
             settings(bad)
         assert text in str(e.value), (bad, str(e.value))
@@ -49,7 +52,7 @@ def test_backoff_on_a_fake_clock(tmp_path, servos):
     the port appears: connected at the next try, the delay back at reconnect_min; lost: retried after it."""
     clock = FakeClock()
     link_path = tmp_path / "ttyWATSCHEL"
-    link = Link(settings({"port": str(link_path), "reconnect_min": 0.25, "reconnect_max": 1.0}), servos,
+    link = Link(settings({"port": str(link_path), "reset_wait": 0, "reconnect_min": 0.25, "reconnect_max": 1.0}), servos,
                 clock=clock)
     t0, tries = clock.t, []
     for _ in range(48):                       # 3 s in steps of 1/16 s
@@ -73,11 +76,32 @@ def test_backoff_on_a_fake_clock(tmp_path, servos):
     link.close()
 
 
+def test_reset_wait_on_a_fake_clock(tmp_path, servos):
+    """The port opens at once; the handshake comes reset_wait later, tick() never blocks on it, and
+    nothing reaches the chip before (its first STATUS shows the one HELLO and that STATUS)."""
+    clock = FakeClock()
+    with EmulatedChip(tmp_path) as chip:
+        link = Link(settings({"port": chip.port, "reset_wait": 1.5}), servos, clock=clock)
+        t0 = time.monotonic()
+        link.tick()
+        assert link.opening is not None and link.bridge is None and link.attempts == 1
+        assert "waiting 1.5 s for the board's reset" in link.message
+        clock.t += 1.25
+        link.tick()
+        assert link.bridge is None and link.attempts == 1
+        assert time.monotonic() - t0 < 1.0   # the 1.25 s passed on the fake clock only: nothing slept
+        clock.t += 0.25
+        link.tick()
+        assert link.state == "connected" and link.level == "ok", link.message
+        assert link.status.rx_frames == 2 and link.status.garbage == 0
+        link.close()
+
+
 def play_and_reset(tmp_path, servos, geometry, on_reset):
     rng = np.random.default_rng(8)
     seq = KeyframeSequence(0.2 + 0.2 * np.arange(20), rng.uniform(geometry.lower, geometry.upper, (20, 4)))
     chip = EmulatedChip(tmp_path, speed=1)    # 4.0 s of playback in wall time
-    link = Link(settings({"port": chip.port, "on_reset": on_reset}), servos)
+    link = Link(settings({"port": chip.port, "reset_wait": 0, "on_reset": on_reset}), servos)
     link.tick()
     assert link.submit(seq)
     link.tick()
