@@ -47,6 +47,44 @@ def other_calibration(servos, geometry):
     return replace(c, pulse_min=c.pulse_min - 5, pulse_max=c.pulse_max + 5, source="other")
 
 
+# The scripted wizard sessions below (keys -> expected pulses) are written against this calibration, not
+# config/servos.yaml: any valid file serves the wizard, and the session's numbers follow from this one.
+SESSION_SERVOS = """\
+# A calibration for the scripted wizard sessions of tests/test_calibration.py: the one config/servos.yaml
+# held before it took the authors' channel map (docs/sequence.md); the sessions' pulses follow from it.
+frame_period: 0.020   # s, servo PWM frame (50 Hz); the firmware updates pulses once per frame
+servos:
+  right_hip_joint:        # delta11, range [-pi/4, 0]
+    angle_a: 0.0
+    pulse_a: 1650
+    angle_b: -0.7853981633974483
+    pulse_b: 1050
+    pulse_min: 1050
+    pulse_max: 1650
+  right_knee_joint:       # delta12, range [0, pi/4]
+    angle_a: 0.0
+    pulse_a: 1450
+    angle_b: 0.7853981633974483
+    pulse_b: 2000
+    pulse_min: 1450
+    pulse_max: 2000
+  left_hip_joint:         # delta21, range [-pi/4, 0], mounted mirrored
+    angle_a: 0.0
+    pulse_a: 1450
+    angle_b: -0.7853981633974483
+    pulse_b: 2000
+    pulse_min: 1450
+    pulse_max: 2000
+  left_knee_joint:        # delta22, range [0, pi/4], mounted mirrored
+    angle_a: 0.0
+    pulse_a: 1450
+    angle_b: 0.7853981633974483
+    pulse_b: 1050
+    pulse_min: 1050
+    pulse_max: 1450
+"""
+
+
 @pytest.fixture
 def slow_chip(tmp_path):
     """Paced to the wall clock: the 5 s calibration timeout is 5 s of the test's time."""
@@ -71,7 +109,7 @@ def test_jog_on_the_pins_and_the_limits_back(slow_chip, cal_bridge, servos):
     assert e.value.code == P.Err.NOT_CALIBRATING
     C.enter(b)
     assert b.status().calibrating
-    f = C.jog(b, 1, 2400)                      # right knee: limits 1450-2000, jogged to 2400
+    f = C.jog(b, 1, 2400)                      # right knee: limits 1050-1450, jogged to 2400
     w = widths_from(slow_chip, f, 5)
     assert np.all(w[:, 1] == 2400) and np.all(w[:, [0, 2, 3]] == np.array(home)[[0, 2, 3]])
     f = C.jog(b, 1, 2500)
@@ -98,7 +136,7 @@ def test_timeout_and_reset_leave_calibration(chip, servos):
     b.open()
     try:
         C.enter(b)
-        f = C.jog(b, 0, 600)                   # right hip: limits 1050-1650
+        f = C.jog(b, 0, 600)                   # right hip: limits 1450-2000
         end = time.monotonic() + 30
         while b.status().calibrating:
             assert time.monotonic() < end, "calibration mode did not time out"
@@ -236,7 +274,7 @@ def test_corrupt_eeprom_falls_back_to_the_default(tmp_path, servos, geometry):
 def test_wizard_on_the_chip(slow_chip, cal_bridge, servos, geometry, tmp_path):
     """The state machine with its keys on a real chip: a refused recording, a refused pose, a write."""
     path = tmp_path / "servos.yaml"
-    original = (ROOT / "config" / "servos.yaml").read_text()
+    original = SESSION_SERVOS
     path.write_text(original)
     dev = C.ChipDevice(cal_bridge, geometry)
     w = C.Wizard(load_servos(path), geometry, dev, path)
@@ -289,7 +327,8 @@ def test_wizard_on_the_chip(slow_chip, cal_bridge, servos, geometry, tmp_path):
 
 def test_servos_writer_refuses_and_keeps_the_file(tmp_path, servos, geometry):
     path = tmp_path / "servos.yaml"
-    path.write_text((ROOT / "config" / "servos.yaml").read_text())
+    path.write_text(SESSION_SERVOS)
+    servos = load_servos(path)
     before = path.read_bytes()
     bad = replace(servos, pulse_min=servos.pulse_min - np.array([0, 0, 600, 0]))   # 850..2000: 1150 us
     with pytest.raises(C.CalibrationError, match=r"not saved, .*unchanged: .*left_hip_joint.*1023"):
@@ -377,7 +416,7 @@ def test_studio_calibrate_page(slow_chip, servos, geometry, tmp_path):
     from watschel_studio.calibrate_page import CalibrationPage
 
     path = tmp_path / "servos.yaml"
-    path.write_text((ROOT / "config" / "servos.yaml").read_text())
+    path.write_text(SESSION_SERVOS)
     server = viser.ViserServer(host="127.0.0.1", port=18000 + os.getpid() % 1000, verbose=False)
     messages = []
     try:

@@ -126,17 +126,19 @@ def test_a_sequence_started_mid_run_plays_from_its_ack_frame(fil_built):
 
 
 def test_refusal_and_missing_build_are_clear(fil_built, tmp_path):
-    lock = Lockstep(Twin().calibration, 0.001)
+    cal = Twin().calibration
+    lock = Lockstep(cal, 0.001)
+    mid = [int(v) for v in (cal.pulse_min + cal.pulse_max) // 2]   # mid-range pulses of config/servos.yaml
     with pytest.raises(FirmwareError, match="UPLOAD refused: PULSE_LIMIT"):
-        lock._play_wire(np.array([0]), np.array([[3000, 1700, 1700, 1250]]))
+        lock._play_wire(np.array([0]), np.array([[3000, *mid[1:]]]))
     calls = []
-    lock.power_on(hold=[1350, 1700, 1700, 1250])
+    lock.power_on(hold=mid)
     lock.hooks.append(lambda lk: calls.append(lk.steps))
     lock.begin()
     for _ in range(5):
         lock.step()
     assert calls == [0] * lock.lead + [0, 1, 2, 3, 4], "a hook runs once before every chip step"
-    assert np.array_equal(lock.latest_us, [1350, 1700, 1700, 1250])
+    assert np.array_equal(lock.latest_us, mid)
 
     env = dict(os.environ, WATSCHEL_FIRMWARE_BUILD=str(tmp_path))
     code = "from watschel_sim.twin import Twin\nTwin(targets='firmware')"
