@@ -47,8 +47,8 @@ def parser() -> Parser:
                     help="twin sim seconds per wall second (default 5)")
     ap.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
     ap.add_argument("--no-video", action="store_true", help="skip the MP4")
-    ap.add_argument("--timeout", type=option(low=0, low_open=True, unit="s"), default=120.0,
-                    help="s to wait for the twin's report")
+    ap.add_argument("--timeout", type=option(low=0, low_open=True, high=3600, unit="s"), default=120.0,
+                    help="s to wait for the twin's report, at most 3600 (default 120)")
     return ap
 
 
