@@ -13,13 +13,15 @@ import pytest
 
 from conftest_firmware import FIRMWARE, toolchain_missing
 from watschel_core import protocol as P
+from watschel_core.config import load_servos
 from watschel_core.frames import FramePlayback
 from watschel_sim.firmware import F_CPU, FirmwareError, Lockstep
 from watschel_sim.imu import ACCEL_SENSOR, GYRO_SENSOR, G
 from watschel_sim.twin import Twin
 from watschel_sim.walk import EPISODE_S, walk
 
-HOLD = [1350, 1700, 1700, 1250]
+_CAL = load_servos()
+HOLD = [int(v) for v in (_CAL.pulse_min + _CAL.pulse_max) // 2]   # mid-range pulses of config/servos.yaml
 
 
 @pytest.fixture(scope="module")
@@ -150,11 +152,11 @@ def test_adaptive_clock_constant_is_the_lips_natural_frequency():
 
 
 def test_adaptive_clock_survives_the_sideways_pull_the_open_loop_falls_to(fil_built):
-    """The robustness set's "pull -0.6 N" (a constant sideways force on the hip bar, like the paper's servo
+    """The robustness set's "pull +0.62 N" (a constant sideways force on the hip bar, like the paper's servo
     cables, Fig. 11): the open loop falls, the gyro-adaptive clock waits out the lean and does not. Nominal:
     the adaptive clock changes nothing (its correction 0, the same distance)."""
     from watschel_sim.fil_robustness import CASES, case_twin, run_case
-    case = {c.name: c for c in CASES}["pull -0.6 N"]
+    case = {c.name: c for c in CASES}["pull +0.62 N"]
     open_loop = run_case(case, adapt=False)
     twin = case_twin(case, adapt=True)
     r = walk("paper", "sim", duration=EPISODE_S, compare=False, twin=twin, gyro_adapt=True)

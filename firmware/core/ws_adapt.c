@@ -75,9 +75,9 @@ uint8_t ws_adapt_frame(ws_adapt_t *a, const ws_imu_t *m)
     phi = phi > 20000 ? 20000 : phi < -20000 ? -20000 : phi;
     uint8_t away = phi && m->rate && (phi > 0) == (m->rate > 0);   /* rolling away from upright */
     int32_t r = iabs32(phi);
-    if (away && r >= WS_ADAPT_PAUSE_MRAD)          /* (A5) the fall guard: wait ... */
+    if (away && r >= WS_ADAPT_PAUSE_MRAD)   /* (A5) the fall guard: wait while it leans out further */
         a->on |= WS_ADAPT_PAUSED;
-    else if (!away || r <= WS_ADAPT_RESUME_MRAD)   /* ... until the roll turns back */
+    else
         a->on &= (uint8_t)~WS_ADAPT_PAUSED;
     uint8_t step = WS_FRAME_MS;
     if (a->on & WS_ADAPT_PAUSED) {

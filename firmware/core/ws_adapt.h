@@ -32,10 +32,8 @@
 #define WS_ADAPT_R1_MRAD 350L         /* ... the clock stops at this while the roll grows */
 #endif
 #ifndef WS_ADAPT_PAUSE_MRAD
-#define WS_ADAPT_PAUSE_MRAD 150L      /* (A5) |roll| above this while it grows: the keyframe clock stops ... */
-#endif
-#ifndef WS_ADAPT_RESUME_MRAD
-#define WS_ADAPT_RESUME_MRAD 120L     /* ... until the roll turns back, or falls below this */
+#define WS_ADAPT_PAUSE_MRAD 110L      /* (A5) |roll| at or above this while it grows: the keyframe clock stops
+                                         (until the roll turns back, or is below it again) */
 #endif
 
 /* STATUS imu flags */

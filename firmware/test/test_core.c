@@ -841,10 +841,10 @@ static void test_adapt(void)
     CHECK(ws_adapt_frame(&a, &m) == WS_FRAME_MS);
     m.rate = 5000;    /* r = 0.46 rad > R1, rolling away: stopped */
     CHECK(ws_adapt_frame(&a, &m) == 0 && !(a.on & WS_ADAPT_PAUSED));
-    m.roll_urad = 160000;   /* (A5) past 0.15 rad rolling away: paused, also once it slows */
+    m.roll_urad = 160000;   /* (A5) past 0.11 rad rolling away: paused, also once it slows */
     m.rate = 10;
     CHECK(ws_adapt_frame(&a, &m) == 0 && (a.on & WS_ADAPT_PAUSED));
-    m.roll_urad = 140000;   /* between 0.12 and 0.15 rad, still away: stays paused */
+    m.roll_urad = 120000;   /* further out, still away: stays paused */
     CHECK(ws_adapt_frame(&a, &m) == 0 && (a.on & WS_ADAPT_PAUSED));
     m.rate = -10;           /* it turns back: runs again */
     CHECK(ws_adapt_frame(&a, &m) == WS_FRAME_MS && !(a.on & WS_ADAPT_PAUSED));

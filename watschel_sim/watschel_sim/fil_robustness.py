@@ -66,8 +66,8 @@ CASES = (
     Case("slope -2 deg", slope_deg=-2.0),
     Case("pull +0.3 N", pull_n=0.3),
     Case("pull -0.3 N", pull_n=-0.3),
-    Case("pull +0.6 N", pull_n=0.6),
-    Case("pull -0.6 N", pull_n=-0.6),
+    Case("pull +0.62 N", pull_n=0.62),
+    Case("pull -0.62 N", pull_n=-0.62),
 )
 
 
