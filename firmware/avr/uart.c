@@ -6,7 +6,8 @@
 
 /* Sizes are powers of two. The main loop takes a received byte within a few ms whatever it does (a
  * servo frame, an UPLOAD chunk): 32 bytes are 2.8 ms of line. The transmit ring holds any one reply
- * (STATUS: 59 bytes); nothing ever waits for it: a reply that does not fit is dropped (STATUS). */
+ * but STATUS (68 bytes with protocol 4), which goes in two parts (ws_app.c); nothing ever waits for it:
+ * a reply that does not fit is dropped (STATUS tx_dropped). */
 #define RX_SIZE 32
 #define TX_SIZE 64
 static volatile uint8_t rx_buf[RX_SIZE], tx_buf[TX_SIZE];

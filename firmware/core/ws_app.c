@@ -2,6 +2,10 @@
 #include "ws_crc.h"
 #include "ws_hal.h"
 
+/* The big request handlers (SAVE, calibration) are kept out of dispatch(): inlined, their locals
+ * would all sit in its frame, on the stack under the deepest path (an UPLOAD chunk) too: 17 bytes. */
+#define NOINLINE __attribute__((noinline))
+
 const WS_FLASH uint16_t ws_home_pulse[WS_SERVO_COUNT] = WS_HOME_PULSE_INIT;
 static const WS_FLASH uint16_t cal_default_pulse_a[WS_SERVO_COUNT] = WS_CAL_PULSE_A_INIT;
 static const WS_FLASH uint16_t cal_default_pulse_b[WS_SERVO_COUNT] = WS_CAL_PULSE_B_INIT;
@@ -48,9 +52,21 @@ static void put32(ws_app_t *a, uint32_t v)
     put16(a, (uint16_t)(v >> 16));
 }
 
+/* STATUS goes out in two parts, so that the transmit ring stays 64 bytes (protocol 4's STATUS frame is
+ * 68): the header and the first STATUS_HEAD_LEN payload bytes (protocol 3's fields) when they fit, the
+ * IMU block and the CRC as soon as the ring has room for them (status_tail: at the line rate within
+ * about 0.5 ms; the main loop polls). Until then any other reply is dropped and counted, as one that
+ * does not fit. The CRC covers both parts: the host sees one frame. */
+#define STATUS_HEAD_LEN 51
+#define STATUS_TAIL_LEN (WS_STATUS_LEN - STATUS_HEAD_LEN)
+
+static void status_tail(ws_app_t *a);
+
 static uint8_t reply(ws_app_t *a, uint8_t type, uint8_t len)
 {
-    if (ws_hal_tx_free() < WS_FRAME_OVERHEAD + len) {
+    status_tail(a);
+    uint8_t need = type == WS_MSG_STATUS_REPLY ? WS_HEADER_LEN + STATUS_HEAD_LEN : WS_FRAME_OVERHEAD + len;
+    if (a->tx_tail || ws_hal_tx_free() < need) {
         inc(&a->tx_dropped);
         return 0;
     }
@@ -214,7 +230,9 @@ void ws_app_init(ws_app_t *a)
     a->computed_for = 0;
     a->naks = a->late_frames = a->tx_dropped = 0;
     a->last_error = WS_ERR_NONE;
-    a->cal_servo = WS_SERVO_COUNT;
+    a->tx_tail = 0;
+    ws_imu_init(&a->imu);
+    ws_adapt_start(&a->adapt, 0);   /* (shares its bytes with calibration mode's: CAL_ENTER sets those) */
     boot_from_eeprom(a);
 }
 
@@ -250,6 +268,18 @@ static uint8_t status_flags(const ws_app_t *a)
     return f;
 }
 
+static uint8_t imu_flags(const ws_app_t *a)
+{
+    uint8_t f = a->imu.flags;
+    if (a->flags & WS_FLAG_CALIBRATING)   /* (a->adapt holds calibration mode's state now) */
+        return f;
+    if (a->adapt.on && a->player.state == WS_STATE_PLAYING)
+        f |= WS_IMU_ADAPTING;
+    if (a->adapt.on & WS_ADAPT_PAUSED)
+        f |= WS_IMU_PAUSED;
+    return f;
+}
+
 static void on_status(ws_app_t *a)
 {
     const ws_player_t *pl = &a->player;
@@ -266,7 +296,7 @@ static void on_status(ws_app_t *a)
     put16(a, pl->slot.id);
     put16(a, pl->k);
     put16(a, pl->cycle);
-    put32(a, pl->t_ms);
+    put32(a, (pl->clock_frame - pl->start_frame) * (uint32_t)WS_FRAME_MS);   /* playback time */
     put32(a, a->computed_for);
     for (uint8_t i = 0; i < WS_SERVO_COUNT; i++)
         put16(a, a->pulses[i]);
@@ -281,6 +311,32 @@ static void on_status(ws_app_t *a)
     put16(a, ws_hal_rx_overruns());
     put16(a, a->tx_dropped);
     put8(a, ws_hal_reset_cause());
+    a->tx_tail = 1;   /* the IMU block follows as soon as it fits */
+    status_tail(a);
+}
+
+/* STATUS's second part (protocol 4): roll, roll rate, time correction, IMU flags, and the CRC. */
+static void status_tail(ws_app_t *a)
+{
+    if (!a->tx_tail || ws_hal_tx_free() < STATUS_TAIL_LEN + WS_CRC_LEN)
+        return;
+    a->tx_tail = 0;
+    put16(a, (uint16_t)ws_imu_roll(&a->imu));
+    put16(a, (uint16_t)ws_imu_rate(&a->imu));
+    put32(a, (a->flags & WS_FLAG_CALIBRATING) ? 0 : (uint32_t)a->adapt.correction_ms);
+    put8(a, imu_flags(a));
+    reply_end(a);
+}
+
+static void on_imu(ws_app_t *a)
+{
+    if (!reply(a, WS_MSG_IMU_REPLY, WS_IMU_LEN))
+        return;
+    put8(a, imu_flags(a));
+    put16(a, a->imu.samples);
+    put16(a, ws_hal_imu_errors());
+    for (uint8_t i = 0; i < WS_IMU_RAW_LEN; i++)
+        put8(a, a->imu.bytes[i]);
     reply_end(a);
 }
 
@@ -308,12 +364,21 @@ static void on_upload(ws_app_t *a, const uint8_t *pl, uint8_t len)
     reply_end(a);
 }
 
-static void on_play(ws_app_t *a, const uint8_t *pl)
+static void on_play(ws_app_t *a, const uint8_t *pl, uint8_t len)
 {
     uint16_t id = rd16(pl), repeat = rd16(pl + 2);
+    uint8_t flags = len == WS_PLAY_FLAGS_LEN ? pl[4] : 0;
     const ws_slot_t *s = &a->store.active;
     if (a->flags & WS_FLAG_CALIBRATING) {   /* raw pulses now: CAL_EXIT first */
         nak(a, WS_MSG_PLAY, WS_ERR_CALIBRATING, 0, 0);
+        return;
+    }
+    if (flags & (uint8_t)~WS_PLAY_ADAPT) {
+        nak(a, WS_MSG_PLAY, WS_ERR_BAD_ARGUMENT, flags, 0);
+        return;
+    }
+    if ((flags & WS_PLAY_ADAPT) && !(a->imu.flags & WS_IMU_CALIBRATED)) {
+        nak(a, WS_MSG_PLAY, WS_ERR_NO_IMU, a->imu.flags, 0);
         return;
     }
     if (!s->valid) {
@@ -327,6 +392,7 @@ static void on_play(ws_app_t *a, const uint8_t *pl)
     /* t = 0 is the frame after the last one computed; the pose held is that frame's. */
     uint32_t start = a->computed_for + 1;
     uint32_t d = ws_player_play(&a->player, &a->store, s, repeat, start, a->pulses);
+    ws_adapt_start(&a->adapt, flags & WS_PLAY_ADAPT);
     if (!reply(a, WS_MSG_ACK, WS_ACK_PLAY_LEN))
         return;
     put8(a, WS_MSG_PLAY);
@@ -370,7 +436,7 @@ static uint8_t ee_verify(const uint8_t *h, uint16_t len)
     return crc == rd16(h + 10);
 }
 
-static void on_save(ws_app_t *a, const uint8_t *pl)
+static NOINLINE void on_save(ws_app_t *a, const uint8_t *pl)
 {
     uint8_t flags = pl[0];
     uint16_t repeat = rd16(pl + 1);
@@ -419,6 +485,14 @@ static void on_save(ws_app_t *a, const uint8_t *pl)
     ack_save(a, (uint16_t)(len + WS_EEPROM_HEADER));
 }
 
+/* Calibration mode ends: the bytes it shared with the adaptive clock are that one's again (open loop,
+ * no correction). */
+static void cal_end(ws_app_t *a)
+{
+    a->flags &= (uint8_t)~WS_FLAG_CALIBRATING;
+    ws_adapt_start(&a->adapt, 0);
+}
+
 static void ack_cal(ws_app_t *a, uint8_t req)
 {
     if (!reply(a, WS_MSG_ACK, WS_ACK_CAL_LEN))
@@ -430,10 +504,11 @@ static void ack_cal(ws_app_t *a, uint8_t req)
 }
 
 /* CAL_ENTER (again: the timeout starts over), CAL_JOG, CAL_EXIT. */
-static void on_cal(ws_app_t *a, uint8_t type, const uint8_t *pl)
+static NOINLINE void on_cal(ws_app_t *a, uint8_t type, const uint8_t *pl)
 {
     if (type == WS_MSG_CAL_EXIT) {
-        a->flags &= (uint8_t)~WS_FLAG_CALIBRATING;
+        if (a->flags & WS_FLAG_CALIBRATING)
+            cal_end(a);
     } else if (type == WS_MSG_CAL_ENTER) {
         if (a->player.state == WS_STATE_PLAYING) {
             nak(a, type, WS_ERR_BUSY, 0, 0);
@@ -460,14 +535,15 @@ static void on_cal(ws_app_t *a, uint8_t type, const uint8_t *pl)
         a->cal_servo = servo;
         a->cal_pulse = p;
     }
-    a->cal_until = (uint16_t)(a->computed_for + 1 + CAL_TIMEOUT_FRAMES);
+    if (a->flags & WS_FLAG_CALIBRATING)   /* (not after CAL_EXIT: those bytes are the adaptive clock's) */
+        a->cal_until = (uint16_t)(a->computed_for + 1 + CAL_TIMEOUT_FRAMES);
     ack_cal(a, type);
 }
 
 /* CAL_STORE: check the whole record, write it (or erase it: the compiled default) and read it back;
  * the new limits hold from the next frame on. Keyframes held in RAM were packed against the old
  * limits: they are dropped when the limits change (upload again). */
-static void on_cal_store(ws_app_t *a, const uint8_t *pl)
+static NOINLINE void on_cal_store(ws_app_t *a, const uint8_t *pl)
 {
     uint8_t flags = pl[0];
     const uint8_t *rec = pl + 1;
@@ -527,7 +603,7 @@ static void on_cal_store(ws_app_t *a, const uint8_t *pl)
 }
 
 /* CAL_READ: one servo's part of the calibration in force (from the EEPROM, or the compiled default). */
-static void on_cal_read(ws_app_t *a, uint8_t servo)
+static NOINLINE void on_cal_read(ws_app_t *a, uint8_t servo)
 {
     if (servo >= WS_SERVO_COUNT) {
         nak(a, WS_MSG_CAL_READ, WS_ERR_BAD_ARGUMENT, servo, 0);
@@ -571,11 +647,13 @@ static void dispatch(ws_app_t *a)
         nak(a, type, WS_ERR_BAD_VERSION, ws_parser_version(ps), WS_PROTOCOL_VERSION);
         return;
     }
-    if (type < WS_MSG_HELLO || type > WS_MSG_CAL_READ) {
+    if (type < WS_MSG_HELLO || type > WS_MSG_IMU) {
         nak(a, type, WS_ERR_UNKNOWN_TYPE, type, 0);
         return;
     }
     uint8_t want = request_len(type);
+    if (type == WS_MSG_PLAY && len == WS_PLAY_FLAGS_LEN)
+        want = len;   /* protocol 4: the optional flags byte */
     if (type != WS_MSG_UPLOAD && len != want) {
         nak(a, type, WS_ERR_BAD_LENGTH, len, want);
         return;
@@ -583,7 +661,8 @@ static void dispatch(ws_app_t *a)
     switch (type) {
     case WS_MSG_HELLO: on_info(a); break;
     case WS_MSG_UPLOAD: on_upload(a, ws_parser_payload(ps), len); break;
-    case WS_MSG_PLAY: on_play(a, ws_parser_payload(ps)); break;
+    case WS_MSG_PLAY: on_play(a, ws_parser_payload(ps), len); break;
+    case WS_MSG_IMU: on_imu(a); break;
     case WS_MSG_STOP: on_stop(a); break;
     case WS_MSG_STATUS: on_status(a); break;
     case WS_MSG_SAVE: on_save(a, ws_parser_payload(ps)); break;
@@ -605,6 +684,7 @@ static void replay(ws_app_t *a, uint32_t now_ms)
 
 void ws_app_rx(ws_app_t *a, uint8_t byte, uint32_t now_ms)
 {
+    status_tail(a);
     if (ws_parser_feed(&a->parser, byte, now_ms) == WS_PARSE_FRAME)
         dispatch(a);
     replay(a, now_ms);
@@ -612,6 +692,7 @@ void ws_app_rx(ws_app_t *a, uint8_t byte, uint32_t now_ms)
 
 uint8_t ws_app_poll(ws_app_t *a, uint32_t now_ms)
 {
+    status_tail(a);
     if (!ws_parser_expire(&a->parser, now_ms))
         return 0;
     replay(a, now_ms);
@@ -631,6 +712,8 @@ void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT])
     a->moving = a->player.state == WS_STATE_PLAYING;
     if (a->moving && frame > a->computed_for + 1)
         count_late(a, frame - a->computed_for - 1);
+    if (a->adapt.on && a->moving)   /* (A6) the adaptive clock; off: adj_ms stays 0 */
+        a->player.adj_ms = (int8_t)((int16_t)ws_adapt_frame(&a->adapt, &a->imu) - WS_FRAME_MS);
     ws_player_frame(&a->player, &a->store, frame, out);
     for (uint8_t i = 0; i < WS_SERVO_COUNT; i++) {   /* whatever arrives, never past a limit */
         if (out[i] < ws_pulse_min[i])
@@ -641,7 +724,7 @@ void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT])
     }
     if (a->flags & WS_FLAG_CALIBRATING) {   /* one servo at its raw pulse, checked 500-2500 us */
         if ((int16_t)((uint16_t)frame - a->cal_until) >= 0)   /* (every frame is computed: no wrap) */
-            a->flags &= (uint8_t)~WS_FLAG_CALIBRATING;   /* timed out: the normal limits again */
+            cal_end(a);   /* timed out: the normal limits again */
         else if (a->cal_servo < WS_SERVO_COUNT)
             out[a->cal_servo] = a->pulses[a->cal_servo] = a->cal_pulse;
     }
@@ -652,4 +735,10 @@ void ws_app_frame_missed(ws_app_t *a)
 {
     if (a->moving)
         count_late(a, 1);
+}
+
+void ws_app_imu(ws_app_t *a)
+{
+    a->imu.flags |= WS_IMU_FOUND;
+    ws_imu_update(&a->imu);
 }

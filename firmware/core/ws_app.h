@@ -2,6 +2,7 @@
 #ifndef WS_APP_H
 #define WS_APP_H
 #include <stdint.h>
+#include "ws_adapt.h"
 #include "ws_parser.h"
 #include "ws_player.h"
 #include "ws_store.h"
@@ -16,9 +17,16 @@ typedef struct {
     uint16_t tx_crc;                       /* CRC of the reply being queued */
     uint8_t last_error, flags;
     uint8_t moving;                        /* the frame last computed was one of a playback */
-    uint16_t cal_until;                    /* calibration mode: the frame (low 16 bits) it times out at */
-    uint16_t cal_pulse;                    /* ... the raw pulse of the servo being jogged */
-    uint8_t cal_servo;                     /* ... that servo (WS_SERVO_COUNT: none yet) */
+    uint8_t tx_tail;                       /* STATUS's second part is still to be sent (ws_app.c) */
+    ws_imu_t imu;                          /* the IMU's roll estimate (ws_adapt.h) */
+    union {   /* calibration mode and playback exclude each other (CALIBRATING, BUSY): one place for both */
+        ws_adapt_t adapt;                  /* the adaptive clock of the last PLAY (reset by CAL_ENTER/EXIT) */
+        struct {
+            uint16_t cal_until;            /* calibration mode: the frame (low 16 bits) it times out at */
+            uint16_t cal_pulse;            /* ... the raw pulse of the servo being jogged */
+            uint8_t cal_servo;             /* ... that servo (WS_SERVO_COUNT: none yet) */
+        };
+    };
 } ws_app_t;
 
 /* The compiled default calibration (gen/ws_config.h); the EEPROM's replaces it when valid. */
@@ -36,6 +44,8 @@ uint8_t ws_app_poll(ws_app_t *a, uint32_t now_ms);
 /* Pulses for servo frame `frame` (> computed_for), clamped to the limits. Frames skipped since the
  * last one computed are counted late (while playing). */
 void ws_app_frame(ws_app_t *a, uint32_t frame, uint16_t out[WS_SERVO_COUNT]);
+/* An IMU sample arrived in a->imu.bytes (the 8 data bytes read from the MPU-6050, 0x3D-0x44). */
+void ws_app_imu(ws_app_t *a);
 /* The frame just computed could not be armed in time (it had started): counted late. */
 void ws_app_frame_missed(ws_app_t *a);
 #endif

@@ -14,14 +14,17 @@ typedef struct {
     uint8_t state;
     ws_slot_t slot;                   /* the keyframes being played (the store never overwrites them) */
     uint16_t repeat, cycle;           /* repeat 0: forever; cycle saturates at 65535 */
-    uint32_t start_frame, duration_ms, t_ms;   /* t_ms: since start_frame, for STATUS (wraps at 2^32 ms) */
-    uint32_t clock_frame, clock_ms;   /* the playback clock: frame clock_frame is at clock_ms within `cycle` */
+    uint32_t start_frame, duration_ms;
+    uint32_t clock_frame, clock_ms;   /* the playback clock: frame clock_frame is at clock_ms within `cycle`;
+                                         STATUS time = 20 ms x (clock_frame - start_frame) (wraps at 2^32 ms) */
     uint16_t start[WS_SERVO_COUNT];   /* pose held when PLAY came */
     uint16_t hold[WS_SERVO_COUNT];    /* pose held while not playing */
     uint16_t k;                       /* cursor: segment (keyframe k-1, keyframe k] */
     uint32_t tk0, tk1;                /* times of keyframes k-1 and k (ms, within the cycle) */
     uint16_t p0[WS_SERVO_COUNT], p1[WS_SERVO_COUNT];   /* their pulses (p0: scratch while k = 0) */
     uint16_t t0;                      /* time of keyframe 0 (ms) */
+    int8_t adj_ms;                    /* gyro-adaptive clock (ws_adapt.c): added once to the next frame's
+                                         advance, in [-WS_FRAME_MS, 0]; 0 = the open loop (A6) */
 } ws_player_t;
 
 void ws_player_init(ws_player_t *pl, const uint16_t home[WS_SERVO_COUNT]);

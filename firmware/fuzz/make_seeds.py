@@ -91,7 +91,15 @@ def seeds() -> dict:
         "bad": [P.encode_frame(0x33, 1), P.encode_frame(P.Msg.PLAY, 2, b"\x01"),
                 P.encode_frame(P.Msg.HELLO, 3, version=9)],
     }
-    return {name: pairs(f, fix_crc=True) for name, f in frames.items()}
+    out = {name: pairs(f, fix_crc=True) for name, f in frames.items()}
+    # protocol 4: an adaptive PLAY refused before the IMU's rest calibration (0.64 s), then taken; STATUS
+    # (in two parts), IMU, bad PLAY flags; the IMU samples come from the data bytes (fuzz_parser.c)
+    adapt = P.encode_frame(P.Msg.PLAY, 80, P.encode_play(7, 0, adapt=True))
+    out["play_adapt"] = (pairs(up + [adapt], fix_crc=True) + bytes([FRAMES | 31, 0]) * 25
+                         + pairs([adapt, P.encode_frame(P.Msg.STATUS, 81), P.encode_frame(P.Msg.IMU, 82),
+                                  P.encode_frame(P.Msg.PLAY, 83, P.encode_play(7, 1) + b"\x02")], fix_crc=True)
+                         + bytes([FRAMES | 31, 0x40]) * 20 + pairs([P.encode_frame(P.Msg.STATUS, 84)], fix_crc=True))
+    return out
 
 
 def corpus() -> dict:
@@ -120,6 +128,15 @@ def corpus() -> dict:
         "cal-jog-timeout-store": pairs(a + calibration_frames()[:5]) + bytes([0x80 | 31, 0]) * 200
         + pairs([P.encode_frame(P.Msg.CAL_JOG, 60, struct.pack("<BH", 1, 2400))] + calibration_frames()[6:]
                 + a + [play]),
+        # issue 14 (protocol 4): the IMU calibrates at rest, an adaptive PLAY while it rolls (the data
+        # bytes are its registers), STATUS requests at the line rate (each in two parts through the 64-byte
+        # ring), calibration mode after the playback (its state shares the adaptive clock's bytes), STATUS
+        "imu-adapt-status-cal": pairs(a) + bytes([FRAMES | 31, 0]) * 25
+        + pairs([P.encode_frame(P.Msg.PLAY, 97, P.encode_play(7, 1, adapt=True))])
+        + bytes([FRAMES | 31, 0x60, FRAMES | 31, 0xA3]) * 10 + at_line_rate(b"".join(status[:40]))
+        + pairs([P.encode_frame(P.Msg.STOP, 98)] + calibration_frames()[1:3]
+                + [P.encode_frame(P.Msg.STATUS, 99), P.encode_frame(P.Msg.CAL_EXIT, 100),
+                   P.encode_frame(P.Msg.STATUS, 101)]),
     }
     return out
 
