@@ -3,6 +3,8 @@
     watschel-sim render --gait paper --profile sim --out run.mp4 --png run.png
     watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json]
     watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
+    watschel-sim tune --servo-speed S [--generations N] [--population N]   (constrained; writes profile speed_<S>)
+    watschel-sim robustness [--gait paper] [--profile P | --servo-speed S] [--corners] [--out DIR] [--json]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
     watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
     watschel-sim identify STEP.csv [--dry-run] [--json]   (watschel_sim.identify.main)
@@ -75,24 +77,38 @@ def _foot_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foot", default=None, help="foot design of config/feet.yaml (default: its `default`)")
 
 
-def _gait_args(p: argparse.ArgumentParser) -> None:
+def _gait_args(p: argparse.ArgumentParser, profile: str | None = "sim") -> None:
     p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
-    p.add_argument("--profile", default="sim", help="timing profile of the gait (default: sim)")
+    p.add_argument("--profile", default=profile,
+                   help="timing profile of the gait (default: sim)" if profile else
+                   "timing profile of the gait (default: with --servo-speed S the gait's speed_<S>, or the nearest "
+                   "tuned speed; else sim)")
     p.add_argument("--cycles", type=option(integer=True, low=0), default=None,
                    help="gait cycles (default: the gait file's)")
 
 
 def _gait(args):
-    """The gait of --gait with its --profile checked."""
+    """The gait of --gait with its --profile checked (None: not checked here, see _pick)."""
     try:
         gait = load_gait(gait_path(args.gait))
     except ValueError as e:
         raise bad("--gait", e) from None
+    if args.profile is not None:
+        try:
+            gait.durations(args.profile)
+        except ValueError as e:
+            raise bad("--profile", e) from None
+    return gait
+
+
+def _pick(gait, args) -> tuple[str, str]:
+    """(profile, why): --profile, else the one tuned for --servo-speed (episodes.pick_profile)."""
+    from .episodes import pick_profile
+
     try:
-        gait.durations(args.profile)
+        return pick_profile(gait, args.profile, args.servo_speed)
     except ValueError as e:
         raise bad("--profile", e) from None
-    return gait
 
 
 # ---------------------------------------------------------------------- render
@@ -171,22 +187,27 @@ def cmd_walk(args) -> int:
     from .walk import EPISODE_S, MAX_EPISODE_S, headline, plan_episode, walk
 
     servo = _servo(args)
+    profile, why = _pick(gait, args)
     settle = bounded(args.settle, "--settle", low=0, high=MAX_EPISODE_S, unit="s")
     duration = None
     if args.cycles is None:
         duration = bounded(args.duration or EPISODE_S, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
     try:
-        plan_episode(gait, args.profile, args.cycles, duration, settle)  # the length, before a twin is built
+        plan_episode(gait, profile, args.cycles, duration, settle)  # the length, before a twin is built
     except ValueError as e:
         raise bad("--cycles" if duration is None else "--duration", e) from None
-    result = walk(gait, args.profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle,
+    result = walk(gait, profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle,
                   servo=servo)
-    files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video)
+    choice = {"profile": profile, "reason": why}
+    files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video,
+                         extra={"profile_choice": choice})
     s = summary(result)
+    s["profile_choice"] = choice
     if args.json:
         s["report_dir"] = str(args.out)
         print(json.dumps(s, indent=2))
     else:
+        print(f"profile '{profile}': {why}")
         print(headline(s))
         print(f"report: {args.out} ({', '.join(sorted(os.path.basename(f) for f in files.values()))})")
     return 0
@@ -194,7 +215,7 @@ def cmd_walk(args) -> int:
 
 def add_walk(sub) -> None:
     p = sub.add_parser("walk", help="walk one episode headless; write gcom.csv, summary.json, Figs. 14-16, MP4")
-    _gait_args(p)
+    _gait_args(p, profile=None)
     p.add_argument("--feet", "--foot", dest="foot", default=None,
                    help="foot design of config/feet.yaml (default: its `default`)")
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=None,
@@ -216,6 +237,12 @@ def add_walk(sub) -> None:
 def _tune_line(result) -> str:
     sc, st = result.score, result.settings
     amps = f", amplitudes {result.amplitudes}" if result.amplitudes else ""
+    if st.constrained:
+        lift = "-" if sc.clearance_min_m is None else f"{sc.clearance_min_m * 1000:.2f} mm"
+        reach = "-" if sc.reach_min is None else f"{sc.reach_min:.2f}"
+        amps += (f"; {'FEASIBLE' if result.feasible else 'INFEASIBLE'} at {st.servo_speed:g} deg/s on "
+                 f"{len(result.perturbations)} twins: violation {sc.violation:.3f}, worst-twin reach {reach}, "
+                 f"clearance {lift}, {result.trade_off['feasible']} feasible candidates")
     return (f"best: worst-case {sc.score_m * 100:.2f} cm, nominal {sc.nominal_m * 100:.2f} cm in {st.episode_s:g} s = "
             f"{result.speed_m_s * 100:.2f} cm/s{amps} ({result.evaluated} candidates, "
             f"{result.rejected_unreachable} unreachable rejected, {result.workers} workers)")
@@ -236,11 +263,19 @@ def cmd_tune(args) -> int:
                       population=args.population, elite=args.elite, low=args.low, high=args.high, seed=args.seed,
                       episode_s=args.episode, check_s=args.check, spread=args.spread, workers=args.workers,
                       amplitudes=args.amplitudes, alpha_scale=tuple(args.alpha_scale),
-                      step_scale=tuple(args.step_scale), hip_z_offset=tuple(args.hip_z_offset), local=args.local)
+                      step_scale=tuple(args.step_scale), hip_z_offset=tuple(args.hip_z_offset), local=args.local,
+                      servo_speed=args.servo_speed)
     if args.out_gait and not args.amplitudes:
         raise bad("--out-gait", "--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
+    if args.servo_speed is not None:
+        from .walk import sweep_servo
+
+        sweep_servo(args.servo_speed, "argument --servo-speed:")   # twin.yaml's plausible range
+        if args.amplitudes:
+            raise bad("--servo-speed", "the constrained search tunes the timing only: leave out --amplitudes")
     st.validate()  # ValueError naming the setting: exit 2
     result = tune(st, progress=not args.quiet)
+    args.write_profile = args.write_profile or result.profile
     src = gait_path(args.gait)
     out = Path(args.out_gait) if args.out_gait else src.with_name(src.stem + "_tuned.yaml")
     if args.json:
@@ -266,13 +301,19 @@ def add_tune(sub) -> None:
     p = sub.add_parser("tune", help="search the segment durations in the twin (robust, parallel) and write the profile")
     p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
     p.add_argument("--profile", default="sim", help="profile the search starts from (default sim)")
-    p.add_argument("--write-profile", default="sim", help="profile the result is written to (default sim)")
+    p.add_argument("--write-profile", default=None,
+                   help="profile the result is written to (default: speed_<S> with --servo-speed S, else sim)")
+    p.add_argument("--servo-speed", type=option(low=0, low_open=True, unit="deg/s"), default=None, metavar="DEG_S",
+                   help="tune for this nominal servo speed under the constraints and on the robustness set of "
+                        "config/robustness.yaml (range: config/twin.yaml servo.ranges); writes profile speed_<S>")
     _foot_arg(p)
     p.add_argument("--generations", type=option(integer=True, low=1), default=12)
     p.add_argument("--population", type=option(integer=True, low=1), default=16)
     p.add_argument("--elite", type=option(integer=True, low=1), default=4)
-    p.add_argument("--low", type=option(low=0, low_open=True, unit="s"), default=0.02, help="shortest segment, s")
-    p.add_argument("--high", type=option(low=0, low_open=True, unit="s"), default=0.5, help="longest segment, s")
+    p.add_argument("--low", type=option(low=0, low_open=True, unit="s"), default=None,
+                   help="shortest segment, s (default 0.02; with --servo-speed min_segment_frames frames, 0.04)")
+    p.add_argument("--high", type=option(low=0, low_open=True, unit="s"), default=None,
+                   help="longest segment, s (default 0.5; with --servo-speed 2.0)")
     p.add_argument("--seed", type=option(integer=True, low=0), default=0)
     p.add_argument("--episode", type=option(low=0, low_open=True, unit="s"), default=5.0,
                    help="s per scored episode (the paper's 5 s)")
@@ -448,6 +489,117 @@ def add_sweep_speed(sub) -> None:
     p.set_defaults(func=cmd_sweep_speed)
 
 
+# ---------------------------------------------------------------------- robustness
+ROBUSTNESS_COLUMNS = ("perturbation", "distance_m", "fell", "fall_time_s", "reach_min", "reach_worst_keyframe",
+                      "clearance_min_m", "clearance_worst_step", "single_support_fraction", "check_distance_m",
+                      "check_fell")
+
+
+def cmd_robustness(args) -> int:
+    import csv
+
+    from tqdm import tqdm
+
+    from .episodes import EpisodeTask, load_robustness, run_episode
+    from .plots import fig_robustness
+    from .tune import MAX_WORKERS, pool_context, tuned_keys
+    from .walk import MAX_EPISODE_S
+
+    gait = _gait(args)
+    if args.servo_speed is not None:
+        from .walk import sweep_servo
+
+        sweep_servo(args.servo_speed, "argument --servo-speed:")
+    profile, why = _pick(gait, args)
+    duration = bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
+    check = bounded(args.check, "--check", low=0, high=MAX_EPISODE_S, unit="s")
+    bounded(args.workers, "--workers", low=0, high=MAX_WORKERS, integer=True)
+    writable_dir(args.out, "--out")
+    rob = load_robustness()
+    twins = rob.twins("corners" if args.corners else None)
+    durations = tuple(sorted(gait.durations(profile).items()))
+    short = rob.constraints.short_segments(dict(durations), tuned_keys(gait))
+    tasks = [EpisodeTask(str(gait_path(args.gait)), durations, args.foot, p, args.servo_speed, duration) for p in twins]
+    if check > 0:
+        tasks += [EpisodeTask(str(gait_path(args.gait)), durations, args.foot, p, args.servo_speed, check) for p in twins]
+    workers = min(len(tasks), args.workers or os.cpu_count() or 1)
+    outs = []
+    with tqdm(total=len(tasks), desc="robustness", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar:
+        if workers == 1:
+            for t in tasks:
+                outs.append(run_episode(t))
+                bar.update(1)
+        else:
+            with pool_context().Pool(workers) as pool:
+                for o in pool.imap(run_episode, tasks):
+                    outs.append(o)
+                    bar.update(1)
+    rows = outs[:len(twins)]
+    for r, c in zip(rows, outs[len(twins):]):
+        r.update(check_distance_m=c["distance_m"], check_fell=c["fell"])
+    c = rob.constraints
+    feasible = not short and c.feasible(rows)
+    speed = "the twin's servo" if args.servo_speed is None else f"{args.servo_speed:g} deg/s nominal"
+    out = Path(args.out)
+    with open(out / "robustness.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(ROBUSTNESS_COLUMNS)
+        for r in rows:
+            w.writerow(["" if r.get(k) is None else (int(r[k]) if isinstance(r[k], bool) else r[k])
+                        for k in ROBUSTNESS_COLUMNS])
+    png = fig_robustness(rows, out / "fig_robustness.png",
+                         f"gait {gait.name}, profile {profile}, servo {speed}: {len(rows)} twins, {duration:g} s"
+                         + (" - meets every constraint" if feasible else " - does not meet every constraint"))
+    doc = {"gait": gait.name, "profile": profile, "profile_choice": {"profile": profile, "reason": why},
+           "servo_speed_deg_s": args.servo_speed, "twins": "corners" if args.corners else rob.mode,
+           "duration_s": duration, "check_s": check, "constraints": c.as_dict(), "short_segments": short,
+           "feasible": feasible, "violation": c.violation(rows) + len(short), "rows": rows,
+           "csv": str(out / "robustness.csv"), "png": png}
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    print(f"gait '{gait.name}' profile '{profile}' ({why}), servo {speed}, {len(rows)} twins "
+          f"({doc['twins']}), {duration:g} s" + (f", then {check:g} s for falls" if check > 0 else ""))
+    if short:
+        print(f"segments shorter than {c.min_segment_frames} frames ({c.min_segment_s:g} s): {', '.join(short)}")
+    print(f"| twin | distance ({duration:g} s) | fell | reach min | clearance min | single support |"
+          + (f" distance ({check:g} s) | fell ({check:g} s) |" if check > 0 else ""))
+    print("| --- | --- | --- | --- | --- | --- |" + (" --- | --- |" if check > 0 else ""))
+    for r in rows:
+        reach, lift = r["reach_min"], r["clearance_min_m"]
+        line = (f"| {r['perturbation']} | {r['distance_m'] * 1000:.1f} mm | {'yes' if r['fell'] else 'no'} | "
+                f"{'-' if reach is None else f'{reach:.2f}'} ({r['reach_worst_keyframe']}) | "
+                f"{'-' if lift is None else f'{lift * 1000:.2f} mm'} ({r['clearance_worst_step']}) | "
+                f"{r['single_support_fraction'] * 100:.0f} % |")
+        if check > 0:
+            line += f" {r['check_distance_m'] * 1000:.1f} mm | {'yes' if r['check_fell'] else 'no'} |"
+        print(line)
+    print(("meets every constraint" if feasible else "does NOT meet every constraint")
+          + f" (reach >= {c.reach_min:g}, clearance >= {c.clearance_min_m * 1000:g} mm, forward, no fall; "
+            f"violation {doc['violation']:.3f}); wrote {out / 'robustness.csv'}, {png}")
+    return 0
+
+
+def add_robustness(sub) -> None:
+    p = sub.add_parser("robustness", help="one timing profile on the robustness set of config/robustness.yaml: "
+                       "distance, fall, reach, clearance per twin; a CSV and a PNG")
+    _gait_args(p, profile=None)
+    _foot_arg(p)
+    p.add_argument("--servo-speed", type=option(low=0, low_open=True, unit="deg/s"), default=None, metavar="DEG_S",
+                   help="nominal servo speed in deg/s (default: the twin's servo); picks profile speed_<S> without "
+                        "--profile")
+    p.add_argument("--corners", action="store_true",
+                   help="every combination of the extreme levels (16 twins) instead of config's one-at-a-time set")
+    p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0, help="s per episode")
+    p.add_argument("--check", type=option(low=0, unit="s"), default=30.0,
+                   help="s of a second episode per twin for falls (0: skip)")
+    p.add_argument("--out", default="out/robustness", help="folder of robustness.csv and fig_robustness.png")
+    p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_robustness)
+
+
 # ---------------------------------------------------------------------- identify
 def cmd_identify(args) -> int:
     from .identify import main as identify_main
@@ -522,7 +674,7 @@ def add_replay(sub) -> None:
     p.set_defaults(func=cmd_replay)
 
 
-SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_identify, add_replay]
+SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_robustness, add_identify, add_replay]
 
 
 def build_parser() -> argparse.ArgumentParser:

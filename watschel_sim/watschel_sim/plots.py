@@ -13,7 +13,14 @@ import numpy as np
 
 TWIN_COLOR, LIP_COLOR = "tab:blue", "tab:red"
 FOOT_COLORS = {"right": "tab:orange", "left": "tab:green"}
-REACH_GOAL, CLEARANCE_GOAL_M = 0.8, 0.002   # issue 11's bars: 80 % of every move, 2 mm of lift every step
+
+
+def _bars():
+    """(reach, clearance m): the constraints of config/robustness.yaml (issue 11: 80 % of every move, 2 mm of lift)."""
+    from .episodes import load_robustness
+
+    c = load_robustness().constraints
+    return c.reach_min, c.clearance_min_m
 
 
 def _plt():
@@ -99,11 +106,12 @@ def fig_reach_clearance(result, path):
     """Top: keyframe reach per commanded segment (at its end time); bottom: both soles' clearance over time."""
     plt = _plt()
     run, m = result.run, result.metrics
+    reach_bar, clear_bar = _bars()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.5), dpi=110, sharex=True)
     seg = m["keyframe_reach"]["segments"]
     ax1.plot([x["t_end_s"] for x in seg], [x["reach"] * 100 for x in seg], "o-", color=TWIN_COLOR, ms=3, lw=0.7,
              label="reach of the commanded joint travel")
-    ax1.axhline(REACH_GOAL * 100, color="0.4", ls="--", lw=0.8, label=f"{REACH_GOAL:.0%}")
+    ax1.axhline(reach_bar * 100, color="0.4", ls="--", lw=0.8, label=f"{reach_bar:.0%}")
     ax1.set_ylabel("keyframe reach (%)")
     ax1.grid(alpha=0.3)
     ax1.legend(fontsize=8, loc="lower right")
@@ -113,7 +121,7 @@ def fig_reach_clearance(result, path):
     if run.clearance is not None:
         for j, side in enumerate(FOOT_COLORS):
             ax2.plot(run.time, run.clearance[:, j] * 1000, color=FOOT_COLORS[side], lw=0.8, label=f"{side} sole")
-    ax2.axhline(CLEARANCE_GOAL_M * 1000, color="0.4", ls="--", lw=0.8, label=f"{CLEARANCE_GOAL_M * 1000:g} mm")
+    ax2.axhline(clear_bar * 1000, color="0.4", ls="--", lw=0.8, label=f"{clear_bar * 1000:g} mm")
     ax2.set_xlabel("t (s)")
     ax2.set_ylabel("lowest sole point above floor (mm)")
     ax2.grid(alpha=0.3)
@@ -149,6 +157,35 @@ def fig_distance_vs_speed(rows: list[dict], path, title: str):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
+
+
+def fig_robustness(rows: list[dict], path, title: str):
+    """One profile on the robustness set (episodes.run_episode rows, one per twin): distance, worst reach and
+    worst step clearance per twin, the constraints dashed; x marks a fall."""
+    plt = _plt()
+    reach_bar, clear_bar = _bars()
+    labels = [r["perturbation"] for r in rows]
+    x = np.arange(len(rows))
+    fig, axes = plt.subplots(3, 1, figsize=(max(7.0, 0.55 * len(rows) + 2), 7.5), dpi=110, sharex=True)
+    series = [("distance_m", 100, "distance (cm)", 0.0), ("reach_min", 100, "reach min (%)", reach_bar * 100),
+              ("clearance_min_m", 1000, "clearance min (mm)", clear_bar * 1000)]
+    for ax, (key, scale, label, bar) in zip(axes, series):
+        v = np.array([np.nan if r[key] is None else r[key] * scale for r in rows])
+        ax.bar(x, v, color=[("tab:red" if r["fell"] else TWIN_COLOR) for r in rows], width=0.6)
+        fell = [i for i, r in enumerate(rows) if r["fell"]]
+        ax.plot(fell, [0.0] * len(fell), "kx", ms=9, mew=2, label="fell" if fell else None)
+        ax.axhline(bar, color="0.3", ls="--", lw=0.9, label=None if key == "distance_m" else "constraint")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, axis="y")
+        if fell or key != "distance_m":
+            ax.legend(fontsize=8, loc="best")
+    axes[-1].set_xticks(x)
+    axes[-1].set_xticklabels(labels, rotation=35, ha="right", fontsize=7)
+    axes[0].set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -13,6 +13,16 @@ and six perturbed twins (foot friction, body mass, servo speed each x0.9 and x1.
 -1 m. The best candidate must also walk 30 s on every twin without falling and with a positive distance,
 else the next one is taken (up to CHECKED of them).
 
+With `servo_speed` S (deg/s; `watschel-sim tune --servo-speed S`) the search is constrained instead (issue 11
+item 5, watschel_sim.episodes): the twins are config/robustness.yaml's set around nominal speed S, every
+segment lasts at least its min_segment_frames servo frames (the lower bound of the box), and a candidate is
+feasible only if on every twin it does not fall, reaches reach_min of every commanded segment, lifts the
+swing foot clearance_min_m in every step and walks forward. Ranking: feasible candidates first, by their
+worst-case distance; then infeasible ones by their summed normalised violation (Constraints.violation),
+smallest first, so the search moves toward feasibility. Generation 0 also holds "reach seeds": each segment
+as long as its largest joint travel takes at the slowest servo of the set, x REACH_SEED_MARGINS. The result
+is written as profile speed_<S>; where no candidate is feasible the least-violating one is, marked so.
+
 With `amplitudes` the search also scales the tuned keyframes (the start's and the cycle's, not
 stand_up/stand_down) in IK variables: alpha x alpha_scale, stepp_diff_1/2 x step_scale, hip_z +
 hip_z_offset (three numbers more per candidate, searched on a linear scale, rounded to 0.01 and
@@ -43,7 +53,8 @@ from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import Gait, gait_path, load_gait
 from watschel_keyframes.gaitfile import set_profile, write_gait
 
-from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, perturbed_twin, play_gait
+from .episodes import EpisodeTask, Robustness, load_robustness, run_episode, speed_profile
+from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, sweep_servo
 
 FALL_SCORE = -1.0
 CHECKED = 8  # the best candidates given the long check, in rank order
@@ -54,6 +65,9 @@ AMPLITUDE_NAMES = ("alpha_scale", "step_scale", "hip_z_offset")
 NO_CHANGE = (1.0, 1.0, 0.0)
 _AMP_STEP = np.array([0.01, 0.01, 0.0005])  # rounding of the amplitude parameters (factor, factor, m)
 DURATION_FLOOR = 0.05  # minimum log-std of a duration in the search: keep exploring
+LEGACY_BOUNDS = (0.02, 0.5)       # s, the segment box of the unconstrained search
+CONSTRAINED_HIGH = 2.0            # s, the longest segment of the constrained search (a 44 deg lean at 40 deg/s: 1.1 s)
+REACH_SEED_MARGINS = (1.0, 1.3, 1.7)  # generation 0 of the constrained search: travel / slowest speed x these
 
 
 def default_perturbations(spread: float = 0.1) -> list[Perturbation]:
@@ -72,8 +86,8 @@ class TuneSettings:
     generations: int = 12
     population: int = 16
     elite: int = 4
-    low: float = 0.02
-    high: float = 0.5
+    low: float | None = None                          # s; None: 0.02 (unconstrained), min_segment_frames frames
+    high: float | None = None                         # s; None: 0.5 (unconstrained), CONSTRAINED_HIGH
     seed: int = 0
     episode_s: float = EPISODE_S
     check_s: float = 30.0
@@ -84,9 +98,32 @@ class TuneSettings:
     step_scale: tuple = (0.5, 1.3)                    # bounds of the factor on stepp_diff_1, stepp_diff_2
     hip_z_offset: tuple = (-0.005, 0.005)             # m, bounds of the offset added to hip_z
     local: float = 0.0                                # > 0: generation 0 samples around the start (log-std)
+    servo_speed: float | None = None                  # deg/s: the constrained search for this nominal speed
 
-    def validate(self) -> "TuneSettings":
-        """self if every setting is in range, else ValueError naming it."""
+    @property
+    def constrained(self) -> bool:
+        return self.servo_speed is not None
+
+    def validate(self, robustness: Robustness | None = None) -> "TuneSettings":
+        """A copy with the default bounds filled in if every setting is in range, else ValueError naming it."""
+        if self.constrained:
+            sweep_servo(number(self.servo_speed, "tune: 'servo_speed' (deg/s)", low=0, low_open=True),
+                        "tune: 'servo_speed'")
+            if self.amplitudes:
+                raise ValueError("tune: the constrained search (servo_speed) tunes the timing only, not amplitudes")
+            c = (robustness or load_robustness()).constraints
+            low = c.min_segment_s if self.low is None else self.low
+            number(low, "tune: 'low'", low=0, low_open=True)
+            if low < c.min_segment_s - 1e-9:
+                raise ValueError(f"tune: 'low' = {low:g} s is shorter than {c.min_segment_frames} servo frames "
+                                 f"({c.min_segment_s:g} s, config/robustness.yaml constraints.min_segment_frames)")
+            high = CONSTRAINED_HIGH if self.high is None else self.high
+        else:
+            low = LEGACY_BOUNDS[0] if self.low is None else self.low
+            high = LEGACY_BOUNDS[1] if self.high is None else self.high
+        return replace(self, low=low, high=high)._validate()
+
+    def _validate(self) -> "TuneSettings":
         for k, high in (("generations", MAX_GENERATIONS), ("population", MAX_POPULATION), ("elite", None)):
             number(getattr(self, k), f"tune: '{k}'", low=1, high=high, integer=True)
         if self.elite > self.population:
@@ -227,21 +264,39 @@ class SearchSpace:
 # ---------------------------------------------------------------------- the optimizer
 @dataclass(frozen=True)
 class Score:
-    """What the episodes of one candidate gave: the worst distance (a fall: FALL_SCORE), the nominal one."""
+    """What the episodes of one candidate gave: the worst distance (a fall: FALL_SCORE), the nominal one; in
+    the constrained search also whether it is feasible, its violation and the worst reach and clearance."""
 
     score_m: float
     nominal_m: float
     fell: bool
-    distances_m: list            # per twin, default_perturbations order
+    distances_m: list            # per twin, in the order of the twins
     check_distance_m: float | None = None      # the long check, nominal twin
     check_min_distance_m: float | None = None  # the long check, worst twin
+    feasible: bool = True        # unconstrained: always
+    violation: float = 0.0       # episodes.Constraints.violation, summed over twins
+    reach_min: float | None = None        # worst over twins
+    clearance_min_m: float | None = None  # worst over twins
+    twins: list | None = None    # the outcome dict (episodes.run_episode) per twin
 
     @classmethod
-    def of(cls, outcomes) -> "Score":
-        """From (distance m, fell) per twin."""
-        dist = [float(d) for d, _ in outcomes]
-        fell = any(bool(f) for _, f in outcomes)
-        return cls(FALL_SCORE if fell else min(dist), dist[0], fell, dist)
+    def of(cls, outcomes, constraints=None) -> "Score":
+        """From the outcome dicts of run_episode (or (distance m, fell) pairs) per twin; with `constraints`
+        (episodes.Constraints) the feasibility and the violation too."""
+        outs = [o if isinstance(o, dict) else {"distance_m": o[0], "fell": o[1]} for o in outcomes]
+        dist = [float(o["distance_m"]) for o in outs]
+        fell = any(bool(o["fell"]) for o in outs)
+        base = cls(FALL_SCORE if fell else min(dist), dist[0], fell, dist)
+        if constraints is None:
+            return base
+        worst = [min((o[k] for o in outs), default=None) if all(o[k] is not None for o in outs) else None
+                 for k in ("reach_min", "clearance_min_m")]
+        return replace(base, feasible=constraints.feasible(outs), violation=constraints.violation(outs),
+                       reach_min=worst[0], clearance_min_m=worst[1], twins=outs)
+
+    def key(self) -> tuple:
+        """The ranking (larger first): feasible before infeasible, then less violation, then the worst distance."""
+        return (self.feasible, -round(self.violation, 9), self.score_m)
 
     def as_dict(self) -> dict:
         return {k: v for k, v in asdict(self).items() if v is not None}
@@ -253,6 +308,9 @@ class Generation:
     best_score_m: float
     candidates: int
     elite_mean: list
+    best_feasible: bool = True
+    best_violation: float = 0.0
+    feasible_so_far: int = 0
 
 
 class CrossEntropy:
@@ -320,39 +378,17 @@ class CrossEntropy:
         self.mean = elite.mean(axis=0)
         self.std = np.maximum(elite.std(axis=0), self.floor)  # a minimum spread: keep exploring
         self.history.append(Generation(self.generation, ranked[0][1].score_m, len(candidates),
-                                       [round(float(v), 4) for v in self.space.from_search(self.mean)]))
+                                       [round(float(v), 4) for v in self.space.from_search(self.mean)],
+                                       ranked[0][1].feasible, round(ranked[0][1].violation, 6),
+                                       sum(1 for v in self.scored.values() if v.feasible)))
         self.generation += 1
 
     def ranked(self) -> list[tuple[tuple, Score]]:
-        """Every candidate so far, best score first (ties: the first evaluated first)."""
-        return sorted(self.scored.items(), key=lambda kv: -kv[1].score_m)
+        """Every candidate so far, best first by Score.key (ties: the first evaluated first)."""
+        return sorted(self.scored.items(), key=lambda kv: tuple(-x for x in kv[1].key()))
 
 
 # ---------------------------------------------------------------------- the evaluator (worker processes)
-_W = {}
-
-
-def _init_worker(gait_file: str, foot, perturbations):
-    try:
-        _W["gait"] = load_gait(gait_file)
-        _W["twins"] = [perturbed_twin(foot, p) for p in perturbations]
-        _W["poses"] = _W["gait"].joint_poses(_W["twins"][0].geometry)
-    except Exception as e:  # raised by the first episode instead: a Pool respawns a worker whose
-        _W["error"] = e     # initializer fails, forever (`tune --foot steel` hung that way)
-
-
-def _episode(task):
-    """(durations dict, joint poses dict or None = the gait's, twin index, seconds) -> (distance m, fell)."""
-    if "error" in _W:
-        raise _W["error"]
-    durations, poses, k, seconds = task
-    g = _W["gait"].with_profile("_candidate", durations)
-    run, _, _ = play_gait(_W["twins"][k], g, "_candidate", duration=seconds,
-                          poses=_W["poses"] if poses is None else poses)
-    fell = bool(run.fell or run.blew_up)
-    return float(run.gcom[-1, 0] - run.gcom[0, 0]), fell
-
-
 def pool_context():
     """multiprocessing context for episode workers: spawn. Not "fork": a parent with threads (rclpy/DDS,
     a test runner) can leave a lock held in the forked child, which then hangs forever (seen once in
@@ -361,33 +397,48 @@ def pool_context():
 
 
 class Evaluator:
-    """Episodes on the nominal and the perturbed twins, in `workers` spawned processes that each build the
-    twins once. Use as a context manager; run() returns outcomes in submission order."""
+    """Episodes (episodes.run_episode) on the nominal and the perturbed twins, in `workers` spawned processes
+    (each keeps the twins it built); with 1 worker in this process. Use as a context manager; run() returns
+    outcomes in submission order."""
 
-    def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None):
+    def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None,
+                 servo_speed: float | None = None):
         self.gait_file, self.foot, self.perturbations = str(gait_file), foot, list(perturbations)
-        self.workers, self.on_episode = workers, on_episode
+        self.workers, self.on_episode, self.servo_speed = workers, on_episode, servo_speed
         self.pool = None
 
     def __enter__(self) -> "Evaluator":
-        self.pool = pool_context().Pool(self.workers, initializer=_init_worker,
-                                        initargs=(self.gait_file, self.foot, self.perturbations))
+        if self.workers > 1:
+            self.pool = pool_context().Pool(self.workers)
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         """Workers finish what is queued and exit (a failed episode fails the rest at once); Ctrl-C stops them."""
+        if self.pool is None:
+            return
         if exc_type is None or issubclass(exc_type, Exception):
             self.pool.close()
         else:
             self.pool.terminate()
         self.pool.join()
 
-    def run(self, jobs, seconds: float) -> list[list[tuple[float, bool]]]:
-        """jobs: (durations, joint poses or None) per candidate; per candidate, (distance m, fell) per twin."""
-        p = len(self.perturbations)
-        tasks = [(d, q, k, seconds) for d, q in jobs for k in range(p)]
+    def tasks(self, jobs, seconds: float) -> list[EpisodeTask]:
+        """jobs: (durations, joint poses or None) per candidate -> one EpisodeTask per candidate and twin."""
         out = []
-        for r in self.pool.imap(_episode, tasks, chunksize=1):
+        for d, q in jobs:
+            poses = None if q is None else tuple((k, tuple(float(x) for x in v)) for k, v in q.items())
+            for p in self.perturbations:
+                out.append(EpisodeTask(self.gait_file, tuple(sorted(d.items())), self.foot, p, self.servo_speed,
+                                       float(seconds), poses))
+        return out
+
+    def run(self, jobs, seconds: float) -> list[list[dict]]:
+        """Per candidate, the outcome dict (episodes.run_episode) per twin."""
+        p = len(self.perturbations)
+        tasks = self.tasks(jobs, seconds)
+        results = map(run_episode, tasks) if self.pool is None else self.pool.imap(run_episode, tasks, chunksize=1)
+        out = []
+        for r in results:
             out.append(r)
             if self.on_episode is not None:
                 self.on_episode()
@@ -434,10 +485,18 @@ class TuneResult:
     workers: int
     amplitudes: dict | None
     keyframes: dict | None       # with amplitudes: every keyframe (IK variables) as searched
+    constraints: dict | None = None   # the constrained search: episodes.Constraints.as_dict()
+    feasible: bool = True             # the constrained search: whether the result meets every constraint
+    trade_off: dict | None = None     # the constrained search: what limits it (tradeoff())
 
     @property
     def speed_m_s(self) -> float:
         return self.score.nominal_m / self.settings.episode_s
+
+    @property
+    def profile(self) -> str:
+        """The profile the result is meant for: speed_<S> for the constrained search, else 'sim'."""
+        return speed_profile(self.settings.servo_speed) if self.settings.constrained else "sim"
 
     def as_dict(self) -> dict:
         """JSON-ready (`watschel-sim tune --json`)."""
@@ -450,34 +509,75 @@ class TuneResult:
                "workers": self.workers, "amplitudes": self.amplitudes}
         if self.keyframes is not None:
             out["keyframes"] = self.keyframes
+        if self.settings.constrained:
+            out.update(constraints=self.constraints, feasible=self.feasible, trade_off=self.trade_off)
         return out
 
 
-def _scores(ev: Evaluator, space: SearchSpace, cands, seconds: float) -> list[Score]:
-    return [Score.of(r) for r in ev.run([(space.durations(c), space.joint_poses(c)) for c in cands], seconds)]
+def _scores(ev: Evaluator, space: SearchSpace, cands, seconds: float, constraints=None) -> list[Score]:
+    return [Score.of(r, constraints)
+            for r in ev.run([(space.durations(c), space.joint_poses(c)) for c in cands], seconds)]
 
 
 def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float):
-    """The best candidate that walks `check_s` s on every twin (no fall, forward): (candidate, Score, checks)."""
+    """The best candidate that walks `check_s` s on every twin (no fall, forward): (candidate, Score, checks).
+    Only feasible candidates (the unconstrained search: all) that do not fall in the short episode are tried."""
     checks = []
     for cand, sc in ranked[:CHECKED]:
-        if sc.fell:
+        if sc.fell or not sc.feasible:
             break
         if check_s > 0:
             c = np.array(cand)
             r = ev.run([(space.durations(c), space.joint_poses(c))], check_s)[0]
+            d = [float(o["distance_m"]) for o in r]
             # no twin may fall, nor walk backwards over the check (slow drifts show only after 5 s)
-            ok = not any(bool(f) for _, f in r) and min(float(d) for d, _ in r) > 0
-            checks.append(Check(list(cand), ok, [float(d) for d, _ in r]))
+            ok = not any(bool(o["fell"]) for o in r) and min(d) > 0
+            checks.append(Check(list(cand), ok, d))
             if not ok:
                 continue
-            sc = replace(sc, check_distance_m=float(r[0][0]), check_min_distance_m=float(min(d for d, _ in r)))
+            sc = replace(sc, check_distance_m=d[0], check_min_distance_m=min(d))
         return cand, sc, checks
     return None, None, checks
 
 
+def reach_seeds(space: SearchSpace, speed_rad_s: float, margins=REACH_SEED_MARGINS) -> list[np.ndarray]:
+    """Candidates whose every segment lasts `margin` x its largest joint travel / speed_rad_s (the travel from
+    each keyframe that precedes it in the playback order), clipped into the box."""
+    g = space.gait
+    poses = g.joint_poses()
+    order = list(g.start) + list(g.cycle) * 2
+    travel = {k: 0.0 for k in space.keys}
+    for a, b in zip(order[:-1], order[1:]):
+        if b in travel:
+            travel[b] = max(travel[b], float(np.max(np.abs(poses[b] - poses[a]))))
+    return [space.clip([m * travel[k] / speed_rad_s for k in space.keys]) for m in margins]
+
+
+def trade_off(scored: dict, space: SearchSpace, constraints) -> dict:
+    """What limits the constrained search, measured over every candidate it played: the best worst-twin
+    clearance among candidates that reach reach_min on every twin, the best worst-twin reach among those that
+    clear clearance_min_m, and the least-violating candidate of each kind (durations, reach, clearance)."""
+    def best(pool, key):
+        if not pool:
+            return None
+        c, sc = max(pool, key=lambda kv: key(kv[1]))
+        return {"durations": dict(zip(space.keys, c[:space.nd])), "reach_min": sc.reach_min,
+                "clearance_min_m": sc.clearance_min_m, "score_m": sc.score_m, "nominal_m": sc.nominal_m,
+                "fell": sc.fell, "feasible": sc.feasible}
+
+    items = [(k, v) for k, v in scored.items() if v.reach_min is not None and v.clearance_min_m is not None]
+    reaching = [kv for kv in items if kv[1].reach_min >= constraints.reach_min and not kv[1].fell]
+    lifting = [kv for kv in items if kv[1].clearance_min_m >= constraints.clearance_min_m and not kv[1].fell]
+    return {"candidates": len(scored), "feasible": sum(1 for v in scored.values() if v.feasible),
+            "reaching_on_every_twin": len(reaching), "lifting_on_every_twin": len(lifting),
+            "best_clearance_when_reaching": best(reaching, lambda v: v.clearance_min_m),
+            "best_reach_when_lifting": best(lifting, lambda v: v.reach_min),
+            "most_clearance": best([kv for kv in items if not kv[1].fell], lambda v: v.clearance_min_m),
+            "most_reach": best([kv for kv in items if not kv[1].fell], lambda v: v.reach_min)}
+
+
 def _result(space: SearchSpace, search: CrossEntropy, best, score: Score, checks, s: TuneSettings, path,
-            perts, workers) -> TuneResult:
+            perts, workers, constraints=None) -> TuneResult:
     nd = space.nd
     walking = [(k, v) for k, v in search.scored.items() if not v.fell]
     fastest = max(walking, key=lambda kv: kv[1].nominal_m) if walking else None
@@ -489,37 +589,57 @@ def _result(space: SearchSpace, search: CrossEntropy, best, score: Score, checks
         history=list(search.history), checked=checks, settings=s, perturbations=[p.label for p in perts],
         evaluated=len(search.scored), rejected_unreachable=search.rejected, gait_file=str(path), workers=workers,
         amplitudes=space.amplitudes_of(best),
-        keyframes=({k: [float(x) for x in v] for k, v in space.keyframes(best).items()} if s.amplitudes else None))
+        keyframes=({k: [float(x) for x in v] for k, v in space.keyframes(best).items()} if s.amplitudes else None),
+        constraints=constraints.as_dict() if constraints is not None else None,
+        feasible=bool(score.feasible and (not checks or checks[-1].walked)) if constraints is not None else True,
+        trade_off=trade_off(search.scored, space, constraints) if constraints is not None else None)
 
 
 def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
-    """Run the search (module doc); RuntimeError if no candidate walks without falling."""
-    s = settings.validate()
+    """Run the search (module doc). Unconstrained: RuntimeError if no candidate walks without falling.
+    Constrained: the best feasible candidate that passes the long check, else the least-violating one
+    (TuneResult.feasible False)."""
+    rob = load_robustness() if settings.constrained else None
+    s = settings.validate(rob)
     path = gait_path(s.gait)
     gait = load_gait(path)
     for prof in (s.base_profile, "real"):
         gait.durations(prof)
     space = SearchSpace.of(gait, s)
-    search = CrossEntropy(space, s, space.seeds((s.base_profile, "real")), space.reachable)
+    if s.constrained:
+        own = speed_profile(s.servo_speed)
+        profiles = [p for p in (own, s.base_profile, "real") if p in gait.profiles]
+        speed = math.radians(s.servo_speed) * min(rob.levels["servo_speed"])
+        seeds = list(dict.fromkeys(tuple(c) for c in space.seeds(profiles) + reach_seeds(space, speed)))
+        seeds = [np.array(c) for c in seeds]
+        perts, constraints = rob.twins(), rob.constraints
+    else:
+        seeds, perts, constraints = space.seeds((s.base_profile, "real")), default_perturbations(s.spread), None
+    search = CrossEntropy(space, s, seeds, space.reachable)
     first = search.ask()  # before any worker starts: an unreachable search box fails at once
-    perts = default_perturbations(s.spread)
     workers = s.workers or os.cpu_count() or 1
     bar = tqdm(total=s.generations * s.population * len(perts), desc="tune", unit="episode", disable=not progress,
                dynamic_ncols=True, mininterval=1.0)
-    with bar, Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1)) as ev:
+    with bar, Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1),
+                        servo_speed=s.servo_speed) as ev:
         for gen in range(s.generations):
             cands = first if gen == 0 else search.ask()
-            search.tell(cands, _scores(ev, space, cands, s.episode_s))
+            search.tell(cands, _scores(ev, space, cands, s.episode_s, constraints))
             bar.total -= (s.population - len(cands)) * len(perts)
-            bar.set_postfix(best=f"{search.history[-1].best_score_m * 100:.2f} cm", rejected=search.rejected)
+            h = search.history[-1]
+            bar.set_postfix(best=f"{h.best_score_m * 100:.2f} cm", rejected=search.rejected,
+                            **({"feasible": h.feasible_so_far, "violation": f"{h.best_violation:.3f}"}
+                               if constraints is not None else {}))
         ranked = search.ranked()
         if s.check_s > 0:
             bar.total += len(perts) * min(len(ranked), CHECKED)
             bar.refresh()
         best, score, checks = _check_best(ev, space, ranked, s.check_s)
+    if best is None and constraints is not None:   # nothing feasible walks: the least-violating one, marked
+        best, score = ranked[0]
     if best is None:
         raise RuntimeError("tune: no candidate walked without falling; widen the bounds or add generations")
-    return _result(space, search, np.array(best), score, checks, s, path, perts, workers)
+    return _result(space, search, np.array(best), score, checks, s, path, perts, workers, constraints)
 
 
 # ---------------------------------------------------------------------- gait files (watschel_keyframes.gaitfile)
@@ -527,8 +647,47 @@ def _r5(x) -> float:
     return round(float(x), 5)
 
 
+def _r(x, n=5):
+    return None if x is None else round(float(x), n)
+
+
+def constrained_record(result: TuneResult) -> dict:
+    """The `tuning:` record of a profile of the constrained search (docs/walk.md "Tuning per servo speed")."""
+    s, sc = result.settings, result.score
+    twins = {o["perturbation"]: {"distance_m": _r(o["distance_m"]), "fell": o["fell"], "reach_min": _r(o["reach_min"], 3),
+                                 "clearance_min_m": _r(o["clearance_min_m"], 5)}
+             for o in (sc.twins or [])}
+    t = {"method": f"constrained cross-entropy, seed {s.seed}, {s.generations} generations x {s.population} "
+                   f"candidates, elite {s.elite}, bounds [{s.low:g}, {s.high:g}] s, rounded to 1 ms",
+         "servo_speed_deg_s": float(s.servo_speed), "foot": s.foot or "default",
+         "generation_0_seeds": "profiles " + ", ".join(p for p in (result.profile, s.base_profile, "real"))
+                               + f" where present (clipped into the box), reach seeds x{list(REACH_SEED_MARGINS)}, "
+                               "then log-uniform samples",
+         "constraints": result.constraints, "episode_s": s.episode_s, "twins": result.perturbations,
+         "rank": "feasible first by worst-case distance, then infeasible by summed normalised violation",
+         "feasible": result.feasible, "violation": _r(sc.violation, 4), "score_m": _r(sc.score_m),
+         "nominal_distance_m": _r(sc.nominal_m), "nominal_speed_m_s": _r(result.speed_m_s),
+         "reach_min": _r(sc.reach_min, 3), "clearance_min_m": _r(sc.clearance_min_m), "check_s": s.check_s}
+    if sc.check_distance_m is not None:
+        t.update(check_distance_m=_r(sc.check_distance_m), check_min_distance_m=_r(sc.check_min_distance_m))
+    elif result.checked:
+        t["check_failed"] = [c.as_dict() for c in result.checked]
+    t["candidates_evaluated"] = result.evaluated
+    t["twin_outcomes"] = twins
+    to = result.trade_off or {}
+    t["trade_off"] = {k: to.get(k) for k in ("candidates", "feasible", "reaching_on_every_twin", "lifting_on_every_twin")}
+    for k in ("best_clearance_when_reaching", "best_reach_when_lifting"):
+        b = to.get(k)
+        t["trade_off"][k] = None if b is None else {"reach_min": _r(b["reach_min"], 3),
+                                                    "clearance_min_m": _r(b["clearance_min_m"]),
+                                                    "durations": {n: _r(v, 3) for n, v in b["durations"].items()}}
+    return t
+
+
 def tuning_record(result: TuneResult) -> dict:
     """The `tuning:` record of a tuned profile: how it was searched and what it scored (docs/walk.md)."""
+    if result.settings.constrained:
+        return constrained_record(result)
     s, sc = result.settings, result.score
     seeds = ("the start profile below and profile 'real'" + (" (keyframes unchanged)" if s.amplitudes else "")
              + ", then " + (f"samples around the start profile (log-std {s.local:g})" if s.local > 0
@@ -555,6 +714,11 @@ def tuning_record(result: TuneResult) -> dict:
 
 
 def profile_note(result: TuneResult) -> str:
+    if result.settings.constrained:
+        return (f"tuned for a {result.settings.servo_speed:g} deg/s servo by `watschel-sim tune --servo-speed "
+                f"{result.settings.servo_speed:g}` (constrained search over {len(result.tuned)} segment durations on the "
+                "robustness set of config/robustness.yaml; docs/walk.md): "
+                + ("meets every constraint" if result.feasible else "INFEASIBLE: the least-violating candidate found"))
     return (f"tuned in the twin by `watschel-sim tune` (cross-entropy search over {len(result.tuned)} segment durations"
             f"{' and 3 keyframe amplitudes' if result.settings.amplitudes else ''}; docs/walk.md)")
 

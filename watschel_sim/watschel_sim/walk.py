@@ -37,6 +37,7 @@ PAPER_SPEED_M_S = 0.007    # m/s, the paper's walking speed (0.7 cm/s)
 FACTORS = ("friction", "mass", "servo_speed")
 PAPER_WINDOW_S = (8.5, 13.5)  # s of the paper's run whose distance it reports (III-B)
 MIN_TRAVEL_RAD = 1e-3      # rad, a segment commanding less joint travel than this has no keyframe reach
+MAX_LATENCY_FRAMES = 50    # frames (1 s): a perturbation's latency bound; twin.yaml's plausible range is tighter
 
 
 @dataclass(frozen=True)
@@ -45,15 +46,21 @@ class Perturbation:
 
     friction: float = 1.0     # foot sliding friction
     mass: float = 1.0         # every body's mass and inertia
-    servo_speed: float = 1.0  # the servo's 50 deg/s limit
+    servo_speed: float = 1.0  # the servo's speed limit (50 deg/s nominal, or the twin's servo)
+    latency_frames: int | None = None  # servo latency in 20 ms frames, replacing the servo's (None: keep it)
 
     def __post_init__(self):
         for k in FACTORS:
             number(getattr(self, k), f"perturbation '{k}'", low=0, low_open=True)
+        if self.latency_frames is not None:
+            object.__setattr__(self, "latency_frames", int(number(self.latency_frames, "perturbation 'latency_frames'",
+                                                                  low=0, high=MAX_LATENCY_FRAMES, integer=True)))
 
     @property
     def label(self) -> str:
         parts = [f"{k} x{getattr(self, k):g}" for k in FACTORS if getattr(self, k) != 1.0]
+        if self.latency_frames is not None:
+            parts.append(f"latency {self.latency_frames} frames")
         return ", ".join(parts) or "nominal"
 
 
@@ -75,6 +82,8 @@ def perturbed_twin(foot: str | None = None, perturbation: Perturbation | None = 
         m.body_inertia[:] *= p.mass
     if p.servo_speed != 1.0:
         twin.max_step *= p.servo_speed
+    if p.latency_frames is not None and p.latency_frames != twin.servo.latency_frames:
+        twin.servo = twin.servo.replace(latency_frames=p.latency_frames)
     if p.mass != 1.0:
         twin.reset()  # re-stand with the new masses
     return twin
@@ -256,7 +265,7 @@ def keyframe_reach(result: WalkResult) -> dict:
     run, q_key = result.run, result.key_angles
     if q_key is None or not len(run.time):
         return {"segments": [], "min": None}
-    delay = run.servo.latency_frames * load_servos().frame_period if run.servo is not None else 0.0
+    delay = _delay(run)
     segments = []
     for k, (name, t) in enumerate(zip(result.names, result.key_times)):
         a = run.joints[0] if k == 0 else q_key[k - 1]
@@ -271,21 +280,54 @@ def keyframe_reach(result: WalkResult) -> dict:
             "measured_at": "end of segment + servo latency"}
 
 
+def lean_steps(gait: Gait, names: list[str], key_times: np.ndarray, delay: float = 0.0) -> list[dict]:
+    """The steps of a played keyframe list: each maximal run of consecutive segments moving into keyframes
+    whose commanded alpha has one sign (alpha > 0 leans right, over the right foot: the left foot is the
+    swing foot; alpha < 0 the right one). A step's window runs from the start of its first segment to the
+    end of its last one, both shifted by `delay` (the servo latency); segments into alpha = 0 end a step."""
+    t = np.concatenate([[0.0], np.asarray(key_times, float)])   # t[i]: start of segment i (into names[i])
+    steps, cur = [], None
+    for i, n in enumerate(names):
+        a = float(gait.keyframes[n][1])
+        sign = (a > 0) - (a < 0)
+        if cur is not None and sign == cur["sign"]:
+            cur["t1_s"], cur["keyframes"] = float(t[i + 1]) + delay, cur["keyframes"] + [n]
+            continue
+        if cur is not None:
+            steps.append(cur)
+        cur = None if sign == 0 else {"sign": sign, "foot": LEG_NAMES[1] if sign > 0 else LEG_NAMES[0],
+                                      "t0_s": float(t[i]) + delay, "t1_s": float(t[i + 1]) + delay, "keyframes": [n]}
+    if cur is not None:
+        steps.append(cur)
+    for k, st in enumerate(steps):
+        st["step"] = k
+        st["lean"] = "right" if st.pop("sign") > 0 else "left"
+    return steps
+
+
+def _delay(run: Run) -> float:
+    """s the servo acts late (its latency in servo frames)."""
+    return run.servo.latency_frames * load_servos().frame_period if run.servo is not None else 0.0
+
+
 def foot_clearance(result: WalkResult) -> dict:
-    """Per step (each foot once in each played cycle): the largest clearance of that foot's sole, its lowest
-    point above the floor (Run.clearance, m), during the cycle; and the minimum over steps."""
+    """Per step (lean_steps: each single-support interval of the commanded lean, both feet alternately) the
+    largest clearance of its swing foot's sole, the sole's lowest point above the floor (Run.clearance, m),
+    over the step's window; and the minimum over steps. Steps ending after the run are left out."""
     run = result.run
-    if run.clearance is None:
+    if run.clearance is None or result.gait is None:
         return {"steps": [], "min_m": None}
-    cs = result.cycle_starts[result.cycle_starts <= run.duration + 1e-9]
     steps = []
-    for i, (t0, t1) in enumerate(zip(cs[:-1], cs[1:])):
-        window = slice(_at(run, t0), _at(run, t1) + 1)
-        for j, side in enumerate(LEG_NAMES):
-            steps.append({"cycle": i, "foot": side, "t0_s": float(t0), "t1_s": float(t1),
-                          "max_m": float(run.clearance[window, j].max())})
+    for st in lean_steps(result.gait, result.names, result.key_times, _delay(run)):
+        if st["t1_s"] > run.duration + 1e-9:
+            continue
+        j = LEG_NAMES.index(st["foot"])
+        window = slice(_at(run, st["t0_s"]), _at(run, st["t1_s"]) + 1)
+        steps.append(dict(st, max_m=float(run.clearance[window, j].max())))
     return {"steps": steps, "min_m": min((x["max_m"] for x in steps), default=None),
-            "episode_max_m": [float(v) for v in run.clearance.max(axis=0)]}
+            "episode_max_m": [float(v) for v in run.clearance.max(axis=0)],
+            "step": "one per commanded lean: the swing foot (the one not leaned over), from the lean's first segment "
+                    "to its last segment's end, + servo latency"}
 
 
 def window_distance(run: Run, window=PAPER_WINDOW_S) -> dict:
