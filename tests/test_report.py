@@ -72,11 +72,12 @@ def test_reach_and_clearance_per_segment_and_step(fast):
     assert s["reach"] == pytest.approx((q - a) @ (b - a) / ((b - a) @ (b - a)))
     assert s["commanded_rad"] == pytest.approx(np.linalg.norm(b - a))
     cycles = m["cycles_played"]
-    assert len(lift["steps"]) == 2 * cycles and {x["foot"] for x in lift["steps"]} == set(LEG_NAMES)
+    # a step per commanded lean (the start's and two per cycle), the foot not leaned over swinging
+    assert len(lift["steps"]) >= 2 * cycles and [x["foot"] for x in lift["steps"][:2]] == list(LEG_NAMES[::-1])
     assert lift["min_m"] == min(x["max_m"] for x in lift["steps"])
     t0, t1 = lift["steps"][0]["t0_s"], lift["steps"][0]["t1_s"]
     inside = (fast.run.time >= t0 - 1e-9) & (fast.run.time <= t1 + 1e-9)
-    assert lift["steps"][0]["max_m"] == pytest.approx(fast.run.clearance[inside, 0].max())
+    assert lift["steps"][0]["max_m"] == pytest.approx(fast.run.clearance[inside, LEG_NAMES.index("left")].max())
     ss = m["single_support_fraction"]
     c = fast.run.contacts
     assert ss == pytest.approx(np.mean(c[:, 0] ^ c[:, 1])) and 0 < ss < 1

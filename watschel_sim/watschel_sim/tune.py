@@ -202,6 +202,8 @@ class SearchSpace:
 
     @classmethod
     def of(cls, gait: Gait, s: TuneSettings) -> "SearchSpace":
+        if s.low is None or s.high is None:
+            s = s.validate()   # the default bounds filled in
         lo, hi = s.amplitude_bounds().T
         return cls(gait, tuned_keys(gait), dict(gait.durations(s.base_profile)), s.low, s.high, s.amplitudes,
                    lo, hi, load_geometry())
