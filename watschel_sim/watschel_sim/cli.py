@@ -274,8 +274,18 @@ def cmd_tune(args) -> int:
         if args.amplitudes:
             raise bad("--servo-speed", "the constrained search tunes the timing only: leave out --amplitudes")
     st.validate()  # ValueError naming the setting: exit 2
+    if args.servo_speed is not None and args.plot:
+        writable_file(args.plot, "--plot")
     result = tune(st, progress=not args.quiet)
     args.write_profile = args.write_profile or result.profile
+    if args.servo_speed is not None and args.plot:
+        from .plots import fig_tradeoff
+
+        to = result.trade_off
+        fig_tradeoff(result.points, args.plot, f"tune --servo-speed {args.servo_speed:g}: {to['candidates']} candidates on "
+                     f"{len(result.perturbations)} twins, {to['feasible']} feasible; {to['reaching_on_every_twin']} reach, "
+                     f"{to['lifting_on_every_twin']} lift on every twin")
+        print(f"wrote {args.plot}", file=sys.stderr)
     src = gait_path(args.gait)
     out = Path(args.out_gait) if args.out_gait else src.with_name(src.stem + "_tuned.yaml")
     if args.json:
@@ -335,6 +345,8 @@ def add_tune(sub) -> None:
                    help="> 0: generation 0 samples around the start profile with this log-std (0: log-uniform)")
     p.add_argument("--out-gait", default=None,
                    help="with --amplitudes: the new gait file (default config/gaits/<gait>_tuned.yaml)")
+    p.add_argument("--plot", default=None, metavar="PNG",
+                   help="with --servo-speed: every candidate in the reach-clearance plane (worst twin), a PNG")
     p.add_argument("--dry-run", action="store_true", help="do not write the gait file")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

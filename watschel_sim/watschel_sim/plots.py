@@ -190,3 +190,28 @@ def fig_robustness(rows: list[dict], path, title: str):
     fig.savefig(path)
     plt.close(fig)
     return str(path)
+
+
+def fig_tradeoff(points: list[dict], path, title: str):
+    """Every candidate of a constrained search in the reach-clearance plane (worst twin of the robustness set):
+    the constraints dashed, the feasible corner top right; red x: fell on some twin."""
+    plt = _plt()
+    reach_bar, clear_bar = _bars()
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+    pts = [p for p in points if p["reach_min"] is not None and p["clearance_min_m"] is not None]
+    for fell, style in ((False, dict(marker="o", color=TWIN_COLOR, ms=4, ls="", alpha=0.6, label="no fall")),
+                        (True, dict(marker="x", color="tab:red", ms=5, ls="", alpha=0.7, label="fell on a twin"))):
+        mine = [p for p in pts if p["fell"] == fell]
+        ax.plot([p["reach_min"] * 100 for p in mine], [max(p["clearance_min_m"], -1e-3) * 1000 for p in mine], **style)
+    ax.axvline(reach_bar * 100, color="0.3", ls="--", lw=0.9)
+    ax.axhline(clear_bar * 1000, color="0.3", ls="--", lw=0.9, label="constraints (feasible: top right)")
+    ax.set_yscale("symlog", linthresh=0.1)
+    ax.set_xlabel("keyframe reach, worst segment of the worst twin (%)")
+    ax.set_ylabel("swing-foot clearance, worst step of the worst twin (mm)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)

@@ -296,6 +296,11 @@ class Score:
         return replace(base, feasible=constraints.feasible(outs), violation=constraints.violation(outs),
                        reach_min=worst[0], clearance_min_m=worst[1], twins=outs)
 
+    def point(self) -> dict:
+        """The candidate in the reach-clearance plane (worst twin) with its falls and distances."""
+        return {"reach_min": self.reach_min, "clearance_min_m": self.clearance_min_m, "fell": self.fell,
+                "feasible": self.feasible, "score_m": self.score_m, "nominal_m": self.nominal_m}
+
     def key(self) -> tuple:
         """The ranking (larger first): feasible before infeasible, then less violation, then the worst distance."""
         return (self.feasible, -round(self.violation, 9), self.score_m)
@@ -489,7 +494,8 @@ class TuneResult:
     keyframes: dict | None       # with amplitudes: every keyframe (IK variables) as searched
     constraints: dict | None = None   # the constrained search: episodes.Constraints.as_dict()
     feasible: bool = True             # the constrained search: whether the result meets every constraint
-    trade_off: dict | None = None     # the constrained search: what limits it (tradeoff())
+    trade_off: dict | None = None     # the constrained search: what limits it (trade_off())
+    points: list | None = None        # the constrained search: per candidate played, Score.point()
 
     @property
     def speed_m_s(self) -> float:
@@ -594,7 +600,8 @@ def _result(space: SearchSpace, search: CrossEntropy, best, score: Score, checks
         keyframes=({k: [float(x) for x in v] for k, v in space.keyframes(best).items()} if s.amplitudes else None),
         constraints=constraints.as_dict() if constraints is not None else None,
         feasible=bool(score.feasible and (not checks or checks[-1].walked)) if constraints is not None else True,
-        trade_off=trade_off(search.scored, space, constraints) if constraints is not None else None)
+        trade_off=trade_off(search.scored, space, constraints) if constraints is not None else None,
+        points=[v.point() for v in search.scored.values()] if constraints is not None else None)
 
 
 def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
