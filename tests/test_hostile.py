@@ -160,6 +160,10 @@ FINITE_ONLY = NAN + INF + WORDS  # bad for every number option
 POSITIVE = FINITE_ONLY + HUGE + NEGATIVE + ZERO   # bad for a bounded number > 0
 NONNEGATIVE = FINITE_ONLY + HUGE + ["-1", "-0.5"]
 COUNT = WORDS + FRACTION + ["-1", "-5"] + NAN + INF
+LIST_BAD = [v for v in POSITIVE if v != "1,5"]   # "1,5" is a good list of two factors
+# --ray: not HOST:PORT, or nothing listening there ("" is the bare --ray: a local instance)
+RAY_ADDRESSES = ["head", "head:", ":6379", "head:0", "head:65536", "head:abc", "ray://head:10001", "127.0.0.1:1",
+                 " ", "a b:1"]
 
 
 def case(name, prefix, option, bad, suffix=(), equals=True):
@@ -190,6 +194,7 @@ CLI_CASES = [
     case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--episode", POSITIVE),
     case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--spread", FINITE_ONLY + ["-0.5"]),
     case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--workers", COUNT + HUGE_INT),
+    case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--backend", ["", "thread", "BATCH", "pool "]),
     case("watschel-sim", ["feet", "--designs", "tpu_mat"], "--duration", POSITIVE),
     case("watschel-sim", ["feet", "--designs", "tpu_mat"], "--check", NONNEGATIVE),
     case("watschel-sim", ["walk", "--no-video", "--no-plots", "--out", "out"], "--servo-speed",
@@ -207,12 +212,28 @@ CLI_CASES = [
     case("watschel-sim", ["robustness", "--quiet", "--profile", "real"], "--out", ["/proc/x", "/dev/null/x"]),
     case("watschel-sim", ["sweep-speed", "--quiet", "--out", "out"], "--workers", COUNT + HUGE_INT),
     case("watschel-sim", ["sweep-speed", "--quiet"], "--out", ["/proc/x", "/dev/null/x"]),
+    case("watschel-sim", ["sweep-speed", "--quiet", "--out", "out"], "--ray", RAY_ADDRESSES),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--servo-speeds",
+         POSITIVE + ["49.9", "600.1", "50,700", "50,,100", "50,50", "50;100"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--timing-scale",
+         LIST_BAD + ["0.09", "10.5", "1,1", "1,,2", "1,20"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--friction", LIST_BAD + ["0.01", "11", "1,1"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--feet", ["", ",", "steel", "tpu_mat,tpu_mat"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--duration", POSITIVE),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--workers", COUNT + HUGE_INT),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--heatmap", ["", "foot", "foot,foot", "x,y"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--grid", ["/proc/x.yaml", "/dev/null", "nofile"]),
+    case("watschel-sim", ["sweep", "--quiet"], "--out", ["/proc/x", "/dev/null/x"]),
+    case("watschel-sim", ["sweep", "--quiet", "--out", "out"], "--ray", RAY_ADDRESSES),
+    case("watschel-sim", ["tune", "--dry-run", "--quiet"], "--ray", RAY_ADDRESSES),
+    case("watschel-sim", ["feet", "--designs", "tpu_mat"], "--ray", RAY_ADDRESSES),
     case("watschel-sim", ["identify", "x.csv", "--dry-run"], "--deadband", FINITE_ONLY + HUGE + ["-1", "10.5"]),
     case("watschel-sim", ["identify", "x.csv", "--dry-run"], "--latency-frames", COUNT + HUGE_INT + ["3"]),
     case("watschel-sim", ["identify", "x.csv", "--dry-run"], "--load-inertia", FINITE_ONLY + HUGE[2:] + ["-1"]),
     case("watschel-bridge", ["status", "--port", NO_PORT], "--baud", COUNT + ["0", "-9600"]),
     case("watschel-bridge", ["status", "--port", NO_PORT], "--timeout", POSITIVE),
     case("watschel-bridge", ["status", "--port", NO_PORT], "--retries", COUNT),
+    case("watschel-bridge", ["status", "--port", NO_PORT], "--reset-wait", NONNEGATIVE + ["10.5"]),
     case("watschel-bridge", ["save", "--port", NO_PORT], "--repeat", COUNT + ["65536"]),
     case("watschel-bridge", ["play", "--port", NO_PORT], "--seq-id", COUNT + ["65536"]),
     case("watschel-bridge", ["upload", "--port", NO_PORT, "--gait", "paper"], "--cycles", COUNT + HUGE_INT),
@@ -224,6 +245,7 @@ CLI_CASES = [
     case("watschel-studio", ["--no-browser"], "--port", COUNT + HUGE_INT + ["0", "65536", "-80"]),
     case("watschel-studio", ["--no-browser", "--port", "18731"], "--gait", PATHS + ["", "no-such-gait"]),
     case("watschel-studio", ["--no-browser", "--port", "18732"], "--urdf", ["/proc/x.urdf", "/dev/null/x", ""]),
+    case("watschel-studio", ["--no-browser", "--port", "18733"], "--host", ["", "999.1.1.1", "bad host!", "8.8.8.8"]),
 ]
 CLIS = sorted({c[0] for c in CLI_CASES})
 
@@ -427,7 +449,8 @@ NODES = {
         "autoplay": ["x", 3],
         "diagnostics_period": _POSITIVE_BAD,
         "reconnect_min": _POSITIVE_BAD,
-        "reconnect_max": _POSITIVE_BAD}, None),
+        "reconnect_max": _POSITIVE_BAD,
+        "reset_wait": _NUMBER_BAD + [-1.0, 10.5]}, None),
 }
 # Start-up overrides every node needs here: no serial port, no video, no display.
 BASE = {"servo_bridge_node": ["port:=" + NO_PORT], "twin_node": ["video:=false"]}
@@ -550,3 +573,20 @@ def test_node_takes_an_integer_literal_for_a_float(key, tmp_path, ros_node):
         assert proc.proc.poll() is None and "Traceback" not in proc.output(), proc.output()[-3000:]
     finally:
         proc.stop()
+
+
+@pytest.mark.parametrize("name,args", [
+    ("watschel-lip", ["config/lip_paper.yaml", "--keyframes"]),
+    ("watschel-ik", ["--hip-z", "0.083", "--alpha", "0", "--stepp-diff", "0", "0"]),
+])
+def test_cli_output_into_a_closed_pipe_ends_quietly(name, args):
+    """`watschel-lip ... | head -1`: the reader is gone before the CLI writes; no BrokenPipeError traceback."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)   # every write now fails with EPIPE, deterministically
+    try:
+        p = subprocess.run(_limited([str(ROOT / ".venv" / "bin" / name), *args]), stdout=write_end,
+                           stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=120)
+    finally:
+        os.close(write_end)
+    assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
+    assert p.returncode == 141, (p.returncode, p.stderr)

@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from watschel_core.cli import Parser, option
+from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.config import ConfigError, Geometry, load_geometry, load_servos
 from watschel_core.names import JOINT_NAMES, POSE_NAMES
 
@@ -35,7 +35,7 @@ def parser(g: Geometry) -> argparse.ArgumentParser:
                                            unit="rad"),
                     help="sideways lean, roll of the hip bar (rad)")
     ap.add_argument("--stepp-diff", type=option(low=-leg, high=leg, unit="m"), nargs=2, metavar=("S1", "S2"),
-                    help="foot x minus hip-end x, right and left (m)")
+                    help="hip-end x minus foot x, right and left (m; > 0: the foot behind)")
     ap.add_argument("--method", choices=METHODS, default="grid",
                     help="grid: the paper's search; lattice: both joints on servo pulses; analytic: closed form")
     ap.add_argument("--forward", type=option(low=-math.pi / 2, high=math.pi / 2, unit="rad"), nargs=4,
@@ -44,6 +44,7 @@ def parser(g: Geometry) -> argparse.ArgumentParser:
     return ap
 
 
+@pipe_safe
 def main(argv=None) -> int:
     try:
         g, cal = load_geometry(), load_servos()

@@ -1,12 +1,15 @@
 """`watschel-sim`: command line of the twin. Subcommands register themselves in SUBCOMMANDS.
 
     watschel-sim render --gait paper --profile sim --out run.mp4 --png run.png
-    watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json]
+    watschel-sim walk [--gait FILE] [--profile sim] [--feet DESIGN] [--cycles N] [--out DIR] [--json] [--firmware]
     watschel-sim tune [--generations 12] [--population 16] [--workers 0] [--dry-run] [--amplitudes [--out-gait F]]
     watschel-sim tune --servo-speed S [--generations N] [--population N]   (constrained; writes profile speed_<S>)
     watschel-sim robustness [--gait paper] [--profile P | --servo-speed S] [--corners] [--out DIR] [--json]
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
     watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
+    watschel-sim sweep [--feet A,B] [--servo-speeds 50,100] [--timing-scale 0.8,1] [--friction 1] | --grid F.yaml
+tune, feet, sweep-speed and sweep take `--ray [HOST:PORT]`: their episodes run as Ray tasks on that cluster,
+or on a local Ray instance without an address (watschel_sim.executor, docs/sweeps.md).
     watschel-sim identify STEP.csv [--dry-run] [--json]   (watschel_sim.identify.main)
     watschel-sim replay BAG [--feet DESIGN] [--settle 0.5]   (a bag twin_node recorded, parameter `record`)
 
@@ -28,14 +31,15 @@ from pathlib import Path
 
 import numpy as np
 
-from watschel_core.bag import read_messages
-from watschel_core.cli import Parser, option
+from watschel_core.bag import read_description, read_messages
+from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.names import TOPIC
 from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
 from watschel_keyframes.gaitfile import block, dump
 
+from .firmware import FirmwareMissing, firmware_files
 from .render import select_gl, write_video
 
 MAX_FPS = 240.0  # frames per second of a rendered video (4 physics steps a frame)
@@ -75,6 +79,25 @@ def writable_dir(path: str, opt: str) -> None:
 
 def _foot_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foot", default=None, help="foot design of config/feet.yaml (default: its `default`)")
+
+
+def ray_address(text: str) -> str:
+    """The argparse type of --ray: a head's HOST:PORT (watschel_sim.executor.check_address); '' (argparse passes
+    the const of a bare --ray through the type too): a local instance."""
+    from .executor import check_address
+
+    if text == "":
+        return ""
+    try:
+        return check_address(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _ray_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ray", nargs="?", const="", default=None, type=ray_address, metavar="HOST:PORT",
+                   help="run the episodes as Ray tasks on the cluster whose head is HOST:PORT (`ray start --head "
+                        "--port=6379`), or on a local Ray instance without an address (docs/sweeps.md)")
 
 
 def _gait_args(p: argparse.ArgumentParser, profile: str | None = "sim") -> None:
@@ -181,6 +204,11 @@ def _servo(args):
 def cmd_walk(args) -> int:
     gait = _gait(args)
     writable_dir(args.out, "--out")
+    if args.firmware:
+        try:
+            firmware_files()   # the ELF and the lockstep library, before anything runs
+        except FirmwareMissing as e:
+            raise bad("--firmware", e) from None
     if not args.no_video:
         select_gl()  # before anything imports mujoco
     from .report import summary, write_report
@@ -197,7 +225,7 @@ def cmd_walk(args) -> int:
     except ValueError as e:
         raise bad("--cycles" if duration is None else "--duration", e) from None
     result = walk(gait, profile, foot=args.foot, cycles=args.cycles, duration=duration, settle=settle,
-                  servo=servo)
+                  servo=servo, targets="firmware" if args.firmware else "frames")
     choice = {"profile": profile, "reason": why}
     files = write_report(result, args.out, plots=not args.no_plots, video=not args.no_video,
                          extra={"profile_choice": choice})
@@ -227,6 +255,9 @@ def add_walk(sub) -> None:
                    help="servo speed limit in deg/s (default: the twin's servo; range: config/twin.yaml servo.ranges)")
     p.add_argument("--latency-frames", type=option(integer=True, low=0), default=None, metavar="N",
                    help="servo latency in 20 ms frames (default: the twin's servo; range: config/twin.yaml)")
+    p.add_argument("--firmware", action="store_true",
+                   help="the real firmware drives the servos: its ELF on an emulated ATmega328P in lockstep "
+                        "(docs/sim.md; build it with `make -C firmware fil`); summary.json target_source")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (no OpenGL needed)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -249,6 +280,7 @@ def _tune_line(result) -> str:
 
 
 def cmd_tune(args) -> int:
+    from .executor import reach
     from .tune import (
         TuneSettings,
         profile_note,
@@ -264,7 +296,7 @@ def cmd_tune(args) -> int:
                       episode_s=args.episode, check_s=args.check, spread=args.spread, workers=args.workers,
                       amplitudes=args.amplitudes, alpha_scale=tuple(args.alpha_scale),
                       step_scale=tuple(args.step_scale), hip_z_offset=tuple(args.hip_z_offset), local=args.local,
-                      servo_speed=args.servo_speed)
+                      backend=args.backend, servo_speed=args.servo_speed)
     if args.out_gait and not args.amplitudes:
         raise bad("--out-gait", "--out-gait needs --amplitudes (a timing-only search writes a profile into --gait)")
     if args.servo_speed is not None:
@@ -276,7 +308,8 @@ def cmd_tune(args) -> int:
     st.validate()  # ValueError naming the setting: exit 2
     if args.servo_speed is not None and args.plot:
         writable_file(args.plot, "--plot")
-    result = tune(st, progress=not args.quiet)
+    reach(args.ray)
+    result = tune(st, progress=not args.quiet, ray_address=args.ray)
     args.write_profile = args.write_profile or result.profile
     if args.servo_speed is not None and args.plot:
         from .plots import fig_tradeoff
@@ -331,7 +364,12 @@ def add_tune(sub) -> None:
                    help="s the best must walk, on every twin without falling and forward (0: skip)")
     p.add_argument("--spread", type=option(low=0, high=1, high_open=True), default=0.1,
                    help="perturbation of friction, mass, servo speed (0.1 = +-10%%)")
-    p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    p.add_argument("--workers", type=option(integer=True, low=0), default=0,
+                   help="native threads (--backend batch) or processes (pool); 0 = all cores")
+    p.add_argument("--backend", default="batch",
+                   help="batch: episodes as native MuJoCo batches in this process (default); pool: spawned "
+                        "worker processes; the same results (watschel_sim.tune.BACKENDS; --ray sends them to Ray)")
+    _ray_arg(p)
     p.add_argument("--amplitudes", action="store_true",
                    help="also search alpha/stepp_diff scale factors and a hip_z offset of the start and cycle "
                         "keyframes (IK-checked); writes a new gait file (--out-gait), never --gait")
@@ -371,7 +409,7 @@ def _feet_job(job):
 
 def cmd_feet(args) -> int:
     from .description import load_feet
-    from .tune import pool_context
+    from .executor import make_executor, reach
     from .walk import MAX_EPISODE_S
 
     bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
@@ -382,8 +420,9 @@ def cmd_feet(args) -> int:
         if d not in feet.designs:
             raise bad("--designs", f"unknown foot design '{d}'; have {sorted(feet.designs)}")
     jobs = [(d, args.gait, args.profile, args.duration, args.check) for d in designs]
-    with pool_context().Pool(min(len(jobs), os.cpu_count() or 1)) as pool:
-        rows = pool.map(_feet_job, jobs)
+    reach(args.ray)
+    with make_executor(min(len(jobs), os.cpu_count() or 1), args.ray) as ex:
+        rows = ex.map(_feet_job, jobs)
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
@@ -410,6 +449,7 @@ def add_feet(sub) -> None:
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0)
     p.add_argument("--check", type=option(low=0, unit="s"), default=30.0,
                    help="s of a second episode counting falls (0: skip)")
+    _ray_arg(p)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_feet)
 
@@ -432,9 +472,10 @@ def number_list(**bounds):
 def cmd_sweep_speed(args) -> int:
     from tqdm import tqdm
 
+    from .executor import make_executor, reach
     from .plots import fig_distance_vs_speed
     from .report import write_sweep_csv
-    from .tune import MAX_WORKERS, pool_context
+    from .tune import MAX_WORKERS
     from .walk import MAX_EPISODE_S, SWEEP_SPEEDS_DEG_S, sweep_episode, sweep_servo
 
     profiles = [p.strip() for p in args.profiles.split(",")]
@@ -451,20 +492,13 @@ def cmd_sweep_speed(args) -> int:
     speeds = SWEEP_SPEEDS_DEG_S if args.speeds is None else args.speeds
     for v in speeds:
         sweep_servo(v, "--speeds")   # each in twin.yaml's plausible range
+    reach(args.ray)
     writable_dir(args.out, "--out")
     jobs = [(args.gait, p, v, args.foot, args.duration) for p in profiles for v in speeds]
     workers = min(len(jobs), args.workers or os.cpu_count() or 1)
-    rows = []
-    with tqdm(total=len(jobs), desc="sweep-speed", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar:
-        if workers == 1:
-            for job in jobs:
-                rows.append(sweep_episode(job))
-                bar.update(1)
-        else:
-            with pool_context().Pool(workers) as pool:
-                for row in pool.imap(sweep_episode, jobs):
-                    rows.append(row)
-                    bar.update(1)
+    with (make_executor(workers, args.ray, in_process=workers == 1) as ex,
+          tqdm(total=len(jobs), desc="sweep-speed", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar):
+        rows = ex.map(sweep_episode, jobs, on_result=lambda i, r: bar.update(1))
     csv_path = write_sweep_csv(rows, Path(args.out) / "sweep_speed.csv")
     png = fig_distance_vs_speed(rows, Path(args.out) / "fig_distance_vs_servo_speed.png",
                                 f"gait {gait.name}, foot {rows[0]['foot']}: distance in "
@@ -496,6 +530,7 @@ def add_sweep_speed(sub) -> None:
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0, help="s per episode")
     p.add_argument("--out", default="out/sweep", help="folder of sweep_speed.csv and the PNG (default out/sweep)")
     p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    _ray_arg(p)
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep_speed)
@@ -513,8 +548,9 @@ def cmd_robustness(args) -> int:
     from tqdm import tqdm
 
     from .episodes import EpisodeTask, load_robustness, run_episode
+    from .executor import make_executor, reach
     from .plots import fig_robustness
-    from .tune import MAX_WORKERS, pool_context, tuned_keys
+    from .tune import MAX_WORKERS, tuned_keys
     from .walk import MAX_EPISODE_S
 
     gait = _gait(args)
@@ -535,17 +571,10 @@ def cmd_robustness(args) -> int:
     if check > 0:
         tasks += [EpisodeTask(str(gait_path(args.gait)), durations, args.foot, p, args.servo_speed, check) for p in twins]
     workers = min(len(tasks), args.workers or os.cpu_count() or 1)
-    outs = []
-    with tqdm(total=len(tasks), desc="robustness", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar:
-        if workers == 1:
-            for t in tasks:
-                outs.append(run_episode(t))
-                bar.update(1)
-        else:
-            with pool_context().Pool(workers) as pool:
-                for o in pool.imap(run_episode, tasks):
-                    outs.append(o)
-                    bar.update(1)
+    reach(args.ray)
+    with tqdm(total=len(tasks), desc="robustness", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar, \
+            make_executor(workers, args.ray, in_process=workers == 1 and args.ray is None) as ex:
+        outs = ex.map(run_episode, tasks, on_result=lambda i, r: bar.update(1))
     rows = outs[:len(twins)]
     for r, c in zip(rows, outs[len(twins):]):
         r.update(check_distance_m=c["distance_m"], check_fell=c["fell"])
@@ -607,9 +636,113 @@ def add_robustness(sub) -> None:
                    help="s of a second episode per twin for falls (0: skip)")
     p.add_argument("--out", default="out/robustness", help="folder of robustness.csv and fig_robustness.png")
     p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    _ray_arg(p)
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_robustness)
+
+
+# ---------------------------------------------------------------------- sweep (a grid)
+def name_list(text: str):
+    """An argparse type: comma-separated names."""
+    items = [t.strip() for t in text.split(",")]
+    if not text.strip() or any(not t for t in items):
+        raise argparse.ArgumentTypeError(f"must be a comma-separated list of names, got {text!r}")
+    return items
+
+
+def _sweep_grid(args):
+    """The checked Grid of --grid or of the axis options (not both); errors name the option or the file's key."""
+    from .description import load_feet
+    from .sweep import AXIS_KEYS, AXIS_OPTIONS, load_grid, make_grid
+
+    given = {a: getattr(args, k) for k, a in AXIS_KEYS.items() if getattr(args, k) is not None}
+    if args.grid is not None:
+        if given:
+            raise bad("--grid", f"give the axes in the grid file or as options, not both (got "
+                                f"{', '.join(AXIS_OPTIONS[a] for a in given)} too)")
+        try:
+            axes = load_grid(args.grid)
+        except ValueError as e:
+            raise bad("--grid", e) from None
+        return make_grid(axes, {a: f"{args.grid}: '{k}'" for k, a in AXIS_KEYS.items()})
+    if given.get("foot") == ["all"]:
+        given["foot"] = list(load_feet().designs)
+    return make_grid(given)
+
+
+def cmd_sweep(args) -> int:
+    from tqdm import tqdm
+
+    from .executor import make_executor, reach
+    from .plots import fig_sweep_heatmap
+    from .sweep import AXIS_LABELS, METRICS, axis_name, best_row, sweep_point, sweep_tasks, write_results
+    from .tune import MAX_WORKERS
+    from .walk import MAX_EPISODE_S
+
+    gait = _gait(args)
+    bounded(args.workers, "--workers", low=0, high=MAX_WORKERS, integer=True)
+    bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
+    grid = _sweep_grid(args)
+    tasks = sweep_tasks(gait, args.profile, grid, args.duration,
+                        f"{args.grid}: 'timing_scale'" if args.grid else "--timing-scale")
+    vary = grid.varying() + [a for a in grid.axes if a not in grid.varying()]
+    if args.heatmap is not None and len(args.heatmap) != 2:
+        raise bad("--heatmap", f"needs two axes X,Y, got {','.join(args.heatmap)!r}")
+    x, y = (axis_name(a) for a in args.heatmap) if args.heatmap else (vary[0], vary[1])
+    if x == y:
+        raise bad("--heatmap", f"needs two different axes, got {x} twice")
+    reach(args.ray)
+    writable_dir(args.out, "--out")
+    workers = min(len(tasks), args.workers or os.cpu_count() or 1)
+    with (make_executor(workers, args.ray, in_process=workers == 1) as ex,
+          tqdm(total=len(tasks), desc="sweep", unit="point", disable=args.quiet, dynamic_ncols=True) as bar):
+        rows = ex.map(sweep_point, tasks, on_result=lambda i, r: bar.update(1))
+    out = Path(args.out)
+    csv_path = write_results(rows, out / "results.csv")
+    pngs = [] if args.no_plots else [
+        fig_sweep_heatmap(rows, grid.axes, x, y, m, out / f"heatmap_{m}.png",
+                          f"gait {gait.name}, profile {args.profile}, {args.duration:g} s episodes", AXIS_LABELS)
+        for m in METRICS]
+    best = best_row(rows)
+    if args.json:
+        print(json.dumps({"rows": rows, "csv": str(csv_path), "png": pngs, "axes": grid.axes}, indent=2))
+        return 0
+    sizes = " x ".join(f"{len(v)} {a}" for a, v in grid.axes.items())
+    fell = sum(bool(r["fell"]) for r in rows)
+    print(f"{len(rows)} points ({sizes}), {fell} fell; " + (
+        "furthest without falling: " + ", ".join(f"{a} {best[a]}" for a in grid.axes)
+        + f": {best['distance_m'] * 1000:.1f} mm in {args.duration:g} s" if best else "every point fell"))
+    print(f"wrote {csv_path}" + (f", {len(pngs)} heat maps ({x} x {y})" if pngs else ""))
+    return 0
+
+
+def add_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="one episode per point of a grid (foot designs x servo speeds x timing scale x "
+                       "friction): results.csv and heat maps (docs/sweeps.md)")
+    p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
+    p.add_argument("--profile", default="sim", help="timing profile the timing scale applies to (default sim)")
+    p.add_argument("--feet", type=name_list, default=None, metavar="A,B",
+                   help="foot designs of config/feet.yaml, comma-separated, or 'all' (default: its `default`)")
+    p.add_argument("--servo-speeds", type=number_list(low=0, low_open=True, unit="deg/s"), default=None,
+                   metavar="V,..", help="servo speeds in deg/s (default: the twin's; range: config/twin.yaml)")
+    p.add_argument("--timing-scale", type=number_list(low=0, low_open=True), default=None, metavar="S,..",
+                   help="factors on every segment duration of --profile, in [0.1, 10] (default 1)")
+    p.add_argument("--friction", type=number_list(low=0, low_open=True), default=None, metavar="F,..",
+                   help="factors on the soles' sliding friction, in [0.05, 10] (default 1)")
+    p.add_argument("--grid", default=None, metavar="FILE.yaml",
+                   help="the axes as a YAML mapping (feet, servo_speeds, timing_scale, friction: lists) instead")
+    p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0, help="s per episode")
+    p.add_argument("--heatmap", type=name_list, default=None, metavar="X,Y",
+                   help="the heat maps' axes: foot, servo_speed, timing_scale, friction (default: the first two "
+                        "that vary)")
+    p.add_argument("--out", default="out/grid", help="folder of results.csv and the heat maps (default out/grid)")
+    p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    _ray_arg(p)
+    p.add_argument("--no-plots", action="store_true", help="skip the heat maps")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
 
 
 # ---------------------------------------------------------------------- identify
@@ -654,9 +787,14 @@ def recorded_walk(path: str):
 
 def cmd_replay(args) -> int:
     seq, t0, times, xy = recorded_walk(args.bag)
+    from .description import load_feet
     from .twin import Twin
 
-    twin = Twin(args.foot)
+    recorded_foot = read_description(args.bag).get("watschel.foot")
+    foot = args.foot or recorded_foot       # the design the recording says it ran with, unless --feet is given
+    if foot is not None and foot not in load_feet().designs:
+        raise ValueError(f"{args.bag}: foot design {foot!r} is not in config/feet.yaml")
+    twin = Twin(foot)
     twin.advance(t0)             # stand as long as the recorded twin stood
     twin.start(seq)
     run = twin.advance(seq.duration + args.settle)
@@ -680,13 +818,14 @@ def add_replay(sub) -> None:
                                       "with the recorded one")
     p.add_argument("bag", help="a rosbag2 folder twin_node recorded (parameter `record`)")
     p.add_argument("--feet", "--foot", dest="foot", default=None,
-                   help="foot design the recording ran with (default: config/feet.yaml's `default`)")
+                   help="foot design to replay with (default: the one the bag's metadata names, else config/feet.yaml's)")
     p.add_argument("--settle", type=option(low=0, high=60, unit="s"), default=0.5,
                    help="s compared after the sequence ends (twin_node's `settle`, default 0.5)")
     p.set_defaults(func=cmd_replay)
 
 
-SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_robustness, add_identify, add_replay]
+SUBCOMMANDS = [add_render, add_walk, add_tune, add_feet, add_sweep_speed, add_sweep, add_robustness, add_identify,
+               add_replay]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -697,6 +836,7 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+@pipe_safe
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:

@@ -39,7 +39,6 @@ order, so the result does not depend on the worker count.
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -48,19 +47,22 @@ import numpy as np
 from tqdm import tqdm
 
 from watschel_core.config import load_geometry
-from watschel_core.numbers import number
+from watschel_core.numbers import number, one_of
 from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import Gait, gait_path, load_gait
 from watschel_keyframes.gaitfile import set_profile, write_gait
 
+from .batch import tune_episodes
 from .episodes import EpisodeTask, Robustness, load_robustness, run_episode, speed_profile
-from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, sweep_servo
+from .executor import make_executor
+from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, perturbed_twin, play_gait, sweep_servo
 
 FALL_SCORE = -1.0
 CHECKED = 8  # the best candidates given the long check, in rank order
 MAX_GENERATIONS = 1000   # generations x population x 7 episodes: 1000 x 1000 is weeks on 2 cores already
 MAX_POPULATION = 1000
 MAX_WORKERS = 256        # worker processes; more only thrash (each holds 7 twins)
+BACKENDS = ("batch", "pool")   # episodes as native batches in this process (watschel_sim.batch), or in spawned workers
 AMPLITUDE_NAMES = ("alpha_scale", "step_scale", "hip_z_offset")
 NO_CHANGE = (1.0, 1.0, 0.0)
 _AMP_STEP = np.array([0.01, 0.01, 0.0005])  # rounding of the amplitude parameters (factor, factor, m)
@@ -98,6 +100,7 @@ class TuneSettings:
     step_scale: tuple = (0.5, 1.3)                    # bounds of the factor on stepp_diff_1, stepp_diff_2
     hip_z_offset: tuple = (-0.005, 0.005)             # m, bounds of the offset added to hip_z
     local: float = 0.0                                # > 0: generation 0 samples around the start (log-std)
+    backend: str = "batch"                            # "batch": `workers` native threads; "pool": processes
     servo_speed: float | None = None                  # deg/s: the constrained search for this nominal speed
 
     @property
@@ -144,6 +147,7 @@ class TuneSettings:
             if not lo <= hi:
                 raise ValueError(f"tune: '{k}' must be two numbers low <= high, got {v!r}")
         number(self.local, "tune: 'local' (a log-std)", low=0, high=2)
+        one_of(self.backend, "tune: 'backend'", BACKENDS)
         return self
 
     def amplitude_bounds(self) -> np.ndarray:
@@ -396,38 +400,90 @@ class CrossEntropy:
 
 
 # ---------------------------------------------------------------------- the evaluator (worker processes)
-def pool_context():
-    """multiprocessing context for episode workers: spawn. Not "fork": a parent with threads (rclpy/DDS,
-    a test runner) can leave a lock held in the forked child, which then hangs forever (seen once in
-    the full test suite); with forkserver, Pool.terminate hung joining a worker (seen once too)."""
-    return mp.get_context("spawn")
+_W = {}
+
+
+def _init_worker(gait_file: str, foot, perturbations):
+    """The per-worker state (executor setup: once per worker process; a failure is raised by the first episode)."""
+    _W["gait"] = load_gait(gait_file)
+    _W["twins"] = [perturbed_twin(foot, p) for p in perturbations]
+    _W["poses"] = _W["gait"].joint_poses(_W["twins"][0].geometry)
+
+
+def _episode(task):
+    """(durations dict, joint poses dict or None = the gait's, twin index, seconds) -> (distance m, fell)."""
+    durations, poses, k, seconds = task
+    g = _W["gait"].with_profile("_candidate", durations)
+    run, _, _ = play_gait(_W["twins"][k], g, "_candidate", duration=seconds,
+                          poses=_W["poses"] if poses is None else poses)
+    fell = bool(run.fell or run.blew_up)
+    return float(run.gcom[-1, 0] - run.gcom[0, 0]), fell
 
 
 class Evaluator:
-    """Episodes (episodes.run_episode) on the nominal and the perturbed twins, in `workers` spawned processes
-    (each keeps the twins it built); with 1 worker in this process. Use as a context manager; run() returns
-    outcomes in submission order."""
+    """Episodes on the nominal and the perturbed twins: in this process as native batches on `workers`
+    threads (backend "batch", watschel_sim.batch.tune_episodes: the same outcomes bit for bit), or on an
+    executor (backend "pool", or any backend with `ray_address`; watschel_sim.executor: `workers` spawned
+    processes, or Ray tasks) whose workers each build the twins once. Use as a context manager; run()
+    returns outcomes in submission order."""
 
     def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None,
-                 servo_speed: float | None = None):
+                 ray_address: str | None = None, backend: str = "pool"):
         self.gait_file, self.foot, self.perturbations = str(gait_file), foot, list(perturbations)
-        self.workers, self.on_episode, self.servo_speed = workers, on_episode, servo_speed
-        self.pool = None
+        self.workers, self.on_episode = workers, on_episode
+        self.backend = one_of(backend, "tune: 'backend'", BACKENDS)
+        self.executor = None   # backend "batch" without Ray: the twins live here
+        if backend != "batch" or ray_address is not None:
+            self.executor = make_executor(workers, ray_address, setup=(_init_worker, (self.gait_file, self.foot,
+                                                                                      self.perturbations)))
 
     def __enter__(self) -> "Evaluator":
-        if self.workers > 1:
-            self.pool = pool_context().Pool(self.workers)
+        if self.executor is None:   # the workers' state, built here once (a failure is raised here)
+            _W.clear()
+            _init_worker(self.gait_file, self.foot, self.perturbations)
+            return self
+        self.executor.__enter__()
+        self.workers = self.executor.workers
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        """Workers finish what is queued and exit (a failed episode fails the rest at once); Ctrl-C stops them."""
-        if self.pool is None:
+        """Workers exit; after an error or Ctrl-C they are stopped at once."""
+        if self.executor is None:
+            _W.clear()
             return
-        if exc_type is None or issubclass(exc_type, Exception):
-            self.pool.close()
-        else:
-            self.pool.terminate()
-        self.pool.join()
+        self.executor.__exit__(exc_type, exc, tb)
+
+    def run(self, jobs, seconds: float) -> list[list[tuple[float, bool]]]:
+        """jobs: (durations, joint poses or None) per candidate; per candidate, (distance m, fell) per twin."""
+        p = len(self.perturbations)
+        tasks = [(d, q, k, seconds) for d, q in jobs for k in range(p)]
+        if self.executor is None:
+            out = tune_episodes(tasks, _W["gait"], _W["twins"], _W["poses"], self.workers, on_episode=self.on_episode)
+            return [out[i * p:(i + 1) * p] for i in range(len(jobs))]
+        tick = None if self.on_episode is None else (lambda i, r: self.on_episode())
+        out = self.executor.map(_episode, tasks, on_result=tick)
+        return [out[i * p:(i + 1) * p] for i in range(len(jobs))]
+
+
+class ConstrainedEvaluator:
+    """The constrained search's episodes: episodes.run_episode (the whole recording: reach and step clearance
+    need it, which the batch backend's Outcome does not keep) of one EpisodeTask per candidate and twin, on
+    an executor (watschel_sim.executor: `workers` spawned processes, in this process for one worker, or Ray
+    tasks); each worker keeps the twins it built. Context manager; run() returns outcomes in submission order."""
+
+    def __init__(self, gait_file, foot, perturbations: list[Perturbation], workers: int, on_episode=None,
+                 ray_address: str | None = None, servo_speed: float | None = None):
+        self.gait_file, self.foot, self.perturbations = str(gait_file), foot, list(perturbations)
+        self.workers, self.on_episode, self.servo_speed = workers, on_episode, servo_speed
+        self.executor = make_executor(workers, ray_address, in_process=workers == 1 and ray_address is None)
+
+    def __enter__(self) -> "ConstrainedEvaluator":
+        self.executor.__enter__()
+        self.workers = self.executor.workers
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.executor.__exit__(exc_type, exc, tb)
 
     def tasks(self, jobs, seconds: float) -> list[EpisodeTask]:
         """jobs: (durations, joint poses or None) per candidate -> one EpisodeTask per candidate and twin."""
@@ -442,13 +498,8 @@ class Evaluator:
     def run(self, jobs, seconds: float) -> list[list[dict]]:
         """Per candidate, the outcome dict (episodes.run_episode) per twin."""
         p = len(self.perturbations)
-        tasks = self.tasks(jobs, seconds)
-        results = map(run_episode, tasks) if self.pool is None else self.pool.imap(run_episode, tasks, chunksize=1)
-        out = []
-        for r in results:
-            out.append(r)
-            if self.on_episode is not None:
-                self.on_episode()
+        tick = None if self.on_episode is None else (lambda i, r: self.on_episode())
+        out = self.executor.map(run_episode, self.tasks(jobs, seconds), on_result=tick)
         return [out[i * p:(i + 1) * p] for i in range(len(jobs))]
 
 
@@ -536,7 +587,8 @@ def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float):
             break
         if check_s > 0:
             c = np.array(cand)
-            r = ev.run([(space.durations(c), space.joint_poses(c))], check_s)[0]
+            r = [o if isinstance(o, dict) else {"distance_m": o[0], "fell": o[1]}
+                 for o in ev.run([(space.durations(c), space.joint_poses(c))], check_s)[0]]
             d = [float(o["distance_m"]) for o in r]
             # no twin may fall, nor walk backwards over the check (slow drifts show only after 5 s)
             ok = not any(bool(o["fell"]) for o in r) and min(d) > 0
@@ -604,10 +656,11 @@ def _result(space: SearchSpace, search: CrossEntropy, best, score: Score, checks
         points=[v.point() for v in search.scored.values()] if constraints is not None else None)
 
 
-def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
+def tune(settings: TuneSettings, progress: bool = True, ray_address: str | None = None) -> TuneResult:
     """Run the search (module doc). Unconstrained: RuntimeError if no candidate walks without falling.
     Constrained: the best feasible candidate that passes the long check, else the least-violating one
-    (TuneResult.feasible False)."""
+    (TuneResult.feasible False). ray_address: run the episodes as Ray tasks ("" a local instance, "HOST:PORT"
+    a cluster; watschel_sim.executor)."""
     rob = load_robustness() if settings.constrained else None
     s = settings.validate(rob)
     path = gait_path(s.gait)
@@ -629,8 +682,11 @@ def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
     workers = s.workers or os.cpu_count() or 1
     bar = tqdm(total=s.generations * s.population * len(perts), desc="tune", unit="episode", disable=not progress,
                dynamic_ncols=True, mininterval=1.0)
-    with bar, Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1),
-                        servo_speed=s.servo_speed) as ev:
+    evaluator = (ConstrainedEvaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1),
+                                      ray_address=ray_address, servo_speed=s.servo_speed) if s.constrained else
+                 Evaluator(path, s.foot, perts, workers, on_episode=lambda: bar.update(1), ray_address=ray_address,
+                           backend=s.backend))
+    with bar, evaluator as ev:
         for gen in range(s.generations):
             cands = first if gen == 0 else search.ask()
             search.tell(cands, _scores(ev, space, cands, s.episode_s, constraints))
@@ -648,7 +704,7 @@ def tune(settings: TuneSettings, progress: bool = True) -> TuneResult:
         best, score = ranked[0]
     if best is None:
         raise RuntimeError("tune: no candidate walked without falling; widen the bounds or add generations")
-    return _result(space, search, np.array(best), score, checks, s, path, perts, workers, constraints)
+    return _result(space, search, np.array(best), score, checks, s, path, perts, ev.workers, constraints)
 
 
 # ---------------------------------------------------------------------- gait files (watschel_keyframes.gaitfile)
