@@ -173,6 +173,12 @@ def test_short_constrained_tune_is_deterministic_and_writes_speed_profile(tmp_pa
     assert all(res.durations[k] >= 0.04 for k in res.tuned)
     assert res.feasible == (res.score.feasible and all(c.walked for c in res.checked[-1:]))
     assert res.trade_off["candidates"] == 6 and res.history[-1].feasible_so_far == res.trade_off["feasible"]
+    import imageio.v2 as imageio
+
+    from watschel_sim.plots import fig_tradeoff
+    assert len(res.points) == 6 and res.as_dict()["points"] == res.points
+    img = imageio.imread(fig_tradeoff(res.points, tmp_path / "tradeoff.png", "quick"))
+    assert img.shape[0] > 200 and img.std() > 5
     write_profile(path, res.profile, res)
     g = load_gait(path)
     assert g.profiles["speed_200"] == pytest.approx(res.durations)

@@ -7,7 +7,8 @@
     rob.constraints.violation([out, ...])                     # 0 and feasible: every constraint met on every twin
 
 `run_episode` is a top-level function of a small frozen dataclass (picklable), so any executor can map it
-(multiprocessing here; a batched rollout or a Ray executor later). A worker process keeps the twins and
+(watschel_sim.executor: local processes or Ray tasks; tune.ConstrainedEvaluator, `watschel-sim robustness`).
+It records the whole run (reach and step clearance need it), unlike batch.Outcome. A worker process keeps the twins and
 gaits it built (`_TWINS`, `_GAITS`); a reused twin is reset before each episode, so results do not depend
 on which worker ran which task (tested through the tuner).
 

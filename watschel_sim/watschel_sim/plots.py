@@ -213,6 +213,9 @@ def fig_tradeoff(points: list[dict], path, title: str):
     ax.legend(fontsize=8, loc="best")
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
 
 
 MAX_PANELS = 12   # heat-map panels per figure: one per value combination of the other varying axes

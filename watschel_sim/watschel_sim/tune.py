@@ -569,7 +569,8 @@ class TuneResult:
         if self.keyframes is not None:
             out["keyframes"] = self.keyframes
         if self.settings.constrained:
-            out.update(constraints=self.constraints, feasible=self.feasible, trade_off=self.trade_off)
+            out.update(constraints=self.constraints, feasible=self.feasible, trade_off=self.trade_off,
+                       points=self.points)
         return out
 
 
