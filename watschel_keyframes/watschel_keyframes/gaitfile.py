@@ -15,7 +15,6 @@ from __future__ import annotations
 import difflib
 import io
 import os
-import tempfile
 from pathlib import Path
 
 import yaml
@@ -24,6 +23,7 @@ from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from ruamel.yaml.error import YAMLError
 
 from watschel_core.config import ConfigError, Geometry, ServoCalibration
+from watschel_core.files import replace_checked
 from watschel_core.names import POSE_NAMES
 from watschel_core.sequence import SequenceError
 from watschel_ik.kinematics import UnreachableError
@@ -129,23 +129,8 @@ def save_document(path: str | os.PathLike, doc, base_text: str | None = None, *,
     text = dump(doc)
     if base_text is not None:
         text = keep_untouched_lines(base_text, text)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".yaml", dir=target.parent)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        try:
-            check_gait_file(tmp, geometry, method, servos)
-        except (GaitError, SequenceError, UnreachableError, ConfigError) as e:
-            raise GaitError(f"not saved, {target} unchanged: " + str(e).replace(str(tmp), str(target))) from None
-        if target.exists():
-            os.chmod(tmp, target.stat().st_mode & 0o7777)
-        os.replace(tmp, target)
-    except OSError as e:
-        raise GaitError(f"not saved: {target}: {e.strerror or e}") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    replace_checked(target, text, lambda tmp: check_gait_file(tmp, geometry, method, servos), GaitError,
+                    (GaitError, SequenceError, UnreachableError, ConfigError))
     return text
 
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import os
 import struct
-import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from ruamel.yaml.error import YAMLError
 
 from watschel_core import protocol as P
 from watschel_core.config import ConfigError, Geometry, ServoCalibration, load_servos
+from watschel_core.files import replace_checked
 from watschel_keyframes.gait import load_gait
 from watschel_keyframes.gaitfile import dump, keep_untouched_lines, round_trip_yaml
 
@@ -238,22 +238,8 @@ def write_servos(path: str | os.PathLike, cal: ServoCalibration, geometry: Geome
             if not (isinstance(entry.get(key), (int, float)) and math.isclose(entry[key], v, abs_tol=1e-12)):
                 entry[key] = v
     text = keep_untouched_lines(base, dump(doc))
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".yaml", dir=target.parent)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        try:
-            check_for_firmware(load_servos(tmp), geometry)
-        except (ConfigError, CalibrationError) as e:
-            raise CalibrationError(f"not saved, {target} unchanged: " + str(e).replace(str(tmp), str(target))) from None
-        os.chmod(tmp, target.stat().st_mode & 0o7777)
-        os.replace(tmp, target)
-    except OSError as e:
-        raise CalibrationError(f"not saved: {target}: {e.strerror or e}") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    replace_checked(target, text, lambda tmp: check_for_firmware(load_servos(tmp), geometry), CalibrationError,
+                    (ConfigError, CalibrationError))
     return text
 
 
