@@ -35,7 +35,11 @@ def spin_until(node, predicate, timeout: float, executor=None) -> bool:
     return predicate()
 
 
+_STOP = []   # a SIGTERM came: run_node's loop ends even where its KeyboardInterrupt was swallowed
+
+
 def _terminate(signum, frame):
+    _STOP.append(signum)
     raise KeyboardInterrupt
 
 
@@ -44,11 +48,13 @@ def run_node(node_factory, args=None, poll: float = 0.1, name: str | None = None
 
     rclpy's own signal handlers are off: a SIGTERM that lands while rcl_init is still creating the
     DDS participant could hang the process. A Python handler turns SIGTERM into KeyboardInterrupt, and
-    spinning in `poll`-second slices lets it run within that time.
+    spinning in `poll`-second slices lets it run within that time; it also leaves a flag the loop checks,
+    so a KeyboardInterrupt that lands in code that catches it (inside rclpy's executor) still ends the node.
     A bad start configuration (a ValueError from the factory: a parameter outside its range, a bad
     config file; rclpy's ParameterException for a statically typed parameter given another type) or a
     command line rcl cannot parse is one line on stderr, `<name>: error: <reason>`, and exit status 2.
     """
+    _STOP.clear()
     signal.signal(signal.SIGTERM, _terminate)
     node = None
     name = name or getattr(node_factory, "__name__", "node")
@@ -59,7 +65,7 @@ def run_node(node_factory, args=None, poll: float = 0.1, name: str | None = None
         except (ValueError, ParameterException, rclpy_implementation.RCLError) as e:
             print(f"{name}: error: {' '.join(str(e).split())}", file=sys.stderr)
             return 2
-        while rclpy.ok():
+        while rclpy.ok() and not _STOP:
             rclpy.spin_once(node, timeout_sec=poll)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
