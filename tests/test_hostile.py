@@ -390,13 +390,19 @@ class ParameterClient:
                 return True
         return False
 
-    def _call(self, client, request, timeout=20.0):
-        future = client.call_async(request)
-        end = time.monotonic() + timeout
-        while not future.done() and time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.05)
-        assert future.done(), f"no answer from {client.srv_name} within {timeout} s"
-        return future.result()
+    def _call(self, client, request, timeout=10.0, tries=3):
+        """The answer to `request`, sent again up to `tries` times: a DDS service can lose the response to a
+        client whose response reader the server has not matched yet (wait_for_service sees only the request
+        side), seen once on a loaded CI machine. Get and set (of the same value) are idempotent."""
+        for _ in range(tries):
+            future = client.call_async(request)
+            end = time.monotonic() + timeout
+            while not future.done() and time.monotonic() < end:
+                self.ex.spin_once(timeout_sec=0.05)
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+        raise AssertionError(f"no answer from {client.srv_name} in {tries} tries of {timeout} s")
 
     def value(self, name: str):
         return python_value(self._call(self.get, GetParameters.Request(names=[name])).values[0])
