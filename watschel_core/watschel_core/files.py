@@ -6,9 +6,11 @@ The text goes to a temporary file beside the target (same folder, so the final r
 loads and validates it there, and only then does it replace the target, keeping the target's permissions. A
 failed check raises `error("not saved, <target> unchanged: <why>")` with the temporary name replaced by the
 target's; a file system error raises `error("not saved: <target>: <why>")`. The temporary file never stays.
+write_table(path, columns, rows) writes a table of dict rows (the sweeps' results).
 """
 from __future__ import annotations
 
+import csv
 import os
 import tempfile
 from pathlib import Path
@@ -34,3 +36,15 @@ def replace_checked(path: str | os.PathLike, text: str, check, error: type[Excep
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def write_table(path: str | os.PathLike, columns, rows) -> Path:
+    """A CSV of dict rows in `columns` order: a header line, then per row booleans as 0/1, None as an empty
+    cell, every other value as Python writes it (floats as their repr, so they read back exactly)."""
+    path = Path(path)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        for r in rows:
+            w.writerow(["" if r[k] is None else (int(r[k]) if isinstance(r[k], bool) else r[k]) for k in columns])
+    return path

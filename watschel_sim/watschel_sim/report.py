@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from watschel_core.files import write_table
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import Gait
 
@@ -89,13 +90,7 @@ def write_report(result: WalkResult, out, plots: bool = True, video: bool = True
 
 def write_sweep_csv(rows: list[dict], path) -> Path:
     """The servo-speed sweep (walk.sweep_episode rows), one row per profile and speed (SWEEP_COLUMNS)."""
-    path = Path(path)
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(SWEEP_COLUMNS)
-        for r in rows:
-            w.writerow(["" if r[k] is None else (int(r[k]) if isinstance(r[k], bool) else r[k]) for k in SWEEP_COLUMNS])
-    return path
+    return write_table(path, SWEEP_COLUMNS, rows)
 
 
 # ---------------------------------------------------------------------- twin_node: a played sequence

@@ -22,13 +22,13 @@ so there is no seed.
 """
 from __future__ import annotations
 
-import csv
 import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from watschel_core.config import read_yaml
+from watschel_core.files import write_table
 from watschel_core.numbers import number
 from watschel_keyframes.gait import Gait
 
@@ -185,13 +185,7 @@ def sweep_point(task) -> dict:
 
 def write_results(rows: list[dict], path) -> Path:
     """results.csv: one row per grid point (COLUMNS); booleans 0/1, None empty, floats as Python's repr."""
-    path = Path(path)
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(COLUMNS)
-        for r in rows:
-            w.writerow(["" if r[k] is None else (int(r[k]) if isinstance(r[k], bool) else r[k]) for k in COLUMNS])
-    return path
+    return write_table(path, COLUMNS, rows)
 
 
 def best_row(rows: list[dict]) -> dict | None:
