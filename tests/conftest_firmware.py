@@ -51,6 +51,17 @@ def build_firmware() -> str:
     return _built["out"]
 
 
+@pytest.fixture(scope="session")
+def fil_built():
+    """`make -C firmware fil` once per session: the firmware-in-the-loop library (tests/test_fil.py, test_imu.py)."""
+    missing = toolchain_missing()
+    if missing:
+        pytest.fail(f"AVR toolchain incomplete, missing {missing}: apt-get install $(cat .ci/apt-packages.txt)")
+    r = subprocess.run(["make", "-C", str(FIRMWARE), "fil"], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.fail(f"make -C firmware fil failed:\n{r.stdout}\n{r.stderr}")
+
+
 class EmulatedChip:
     """The firmware on an emulated ATmega328P, UART on a pty, servo edges in a CSV file."""
 

@@ -13,7 +13,6 @@ import sys
 import numpy as np
 import pytest
 
-from conftest_firmware import FIRMWARE, toolchain_missing
 from watschel_core.frames import FramePlayback, wire_times
 from watschel_core.sequence import KeyframeSequence
 from watschel_keyframes.gait import gait_path, load_gait
@@ -22,16 +21,6 @@ from watschel_sim.twin import Twin
 from watschel_sim.walk import EPISODE_S, chunked_sequences, plan_episode, walk
 
 PROFILE = "sim"   # the default gait and profile of `watschel-sim walk`
-
-
-@pytest.fixture(scope="module")
-def fil_built():
-    missing = toolchain_missing()
-    if missing:
-        pytest.fail(f"AVR toolchain incomplete, missing {missing}: apt-get install $(cat .ci/apt-packages.txt)")
-    r = subprocess.run(["make", "-C", str(FIRMWARE), "fil"], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.fail(f"make -C firmware fil failed:\n{r.stdout}\n{r.stderr}")
 
 
 @pytest.fixture(scope="module")

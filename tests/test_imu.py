@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest_firmware import FIRMWARE, toolchain_missing
+from conftest_firmware import FIRMWARE
 from watschel_core import protocol as P
 from watschel_core.config import load_servos
 from watschel_core.frames import FramePlayback
@@ -22,16 +22,6 @@ from watschel_sim.walk import EPISODE_S, walk
 
 _CAL = load_servos()
 HOLD = [int(v) for v in (_CAL.pulse_min + _CAL.pulse_max) // 2]   # mid-range pulses of config/servos.yaml
-
-
-@pytest.fixture(scope="module")
-def fil_built():
-    missing = toolchain_missing()
-    if missing:
-        pytest.fail(f"AVR toolchain incomplete, missing {missing}: apt-get install $(cat .ci/apt-packages.txt)")
-    r = subprocess.run(["make", "-C", str(FIRMWARE), "fil"], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.fail(f"make -C firmware fil failed:\n{r.stdout}\n{r.stderr}")
 
 
 def registers(accel, gyro, temp):
