@@ -4,7 +4,8 @@ Fig. 14: the twin's gCoM in the x-y plane (blue) over the LIP's gCoM (red: confi
 mapped to Watschel, evaluate.lip_reference) and its modified footsteps p*; Fig. 15: y(t) of both;
 Fig. 16: the CoM height z(t) of the twin and the LIP's z_c. Beyond the paper,
 fig_reach_clearance: the keyframe reach per commanded segment and each sole's clearance over time;
-fig_distance_vs_speed (sweep-speed) and fig_sweep_heatmap (sweep: a metric over two grid axes).
+fig_distance_vs_speed (sweep-speed), fig_sweep_heatmap (sweep: a metric over two grid axes) and fig_throw
+(throw: the lean-throw map, clearance against the throw's segment time per servo speed).
 """
 from __future__ import annotations
 
@@ -282,6 +283,63 @@ def fig_sweep_heatmap(rows: list[dict], axes: dict, x: str, y: str, metric: str,
     unit = {100.0: " (cm)", 1000.0: " (mm)"}.get(scale, "")
     fig.colorbar(im, ax=axs, shrink=0.8, label=f"{metric.removesuffix('_m')}{unit}")
     fig.suptitle(f"{title}\n{metric}, x = fell", fontsize=9)
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
+
+
+VARIANT_STYLES = {"pure": "-", "drag": "--", "from_stand": ":"}
+
+
+def fig_throw(rows: list[dict], path, title: str):
+    """The lean-throw map (throw.throw_map rows): per servo speed a panel of the left foot's clearance against the
+    throw's segment time, one line per alpha (and line style per variant); a filled marker where the throw
+    reaches reach_min, an open one where not, x where the twin fell; the clearance constraint dashed."""
+    plt = _plt()
+    reach_bar, clear_bar = _bars()
+    done = [r for r in rows if not r["skipped"]]
+    speeds = list(dict.fromkeys(r["servo_speed_deg_s"] for r in rows))
+    alphas = sorted({r["alpha_rad"] for r in rows})
+    colors = {a: plt.get_cmap("viridis")(i / max(len(alphas) - 1, 1)) for i, a in enumerate(alphas)}
+    ncol = min(len(speeds), 3)
+    nrow = -(-len(speeds) // ncol)
+    fig, axs = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.6 * nrow + 0.8), dpi=110, squeeze=False,
+                            layout="constrained")
+    for k, s in enumerate(speeds):
+        ax = axs[k // ncol][k % ncol]
+        for a in alphas:
+            for v in dict.fromkeys(r["variant"] for r in done):
+                mine = sorted((r for r in done if r["servo_speed_deg_s"] == s and r["alpha_rad"] == a
+                               and r["variant"] == v and r["clearance_m"] is not None), key=lambda r: r["segment_s"])
+                if not mine:
+                    continue
+                c = colors[a]
+                x = [r["segment_s"] * 1000 for r in mine]
+                y = [r["clearance_m"] * 1000 for r in mine]
+                ax.plot(x, y, VARIANT_STYLES.get(v, "-"), color=c, lw=1,
+                        label=f"alpha {a:g}" + ("" if v == "pure" else f" {v}"))
+                for r, xi, yi in zip(mine, x, y):
+                    if r["fell"]:
+                        ax.plot(xi, yi, "x", color=c, ms=8, mew=2)
+                    else:
+                        reached = r["reach"] is not None and r["reach"] >= reach_bar
+                        ax.plot(xi, yi, "o", ms=5, color=c, mfc=c if reached else "none")
+        ax.axhline(clear_bar * 1000, color="0.3", ls="--", lw=0.9)
+        ax.set_yscale("symlog", linthresh=1.0)
+        ax.set_xlabel("throw segment (ms)")
+        ax.set_ylabel("left foot clearance, max (mm)")
+        ax.set_title(f"{s:g} deg/s", fontsize=9)
+        ax.grid(alpha=0.3)
+    for k in range(len(speeds), nrow * ncol):
+        axs[k // ncol][k % ncol].axis("off")
+    lines = {}
+    for ax in axs.flat:
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            lines.setdefault(label, h)
+    if lines:
+        fig.legend(lines.values(), lines.keys(), loc="outside lower center", fontsize=7, ncol=min(len(lines), 5))
+    fig.suptitle(f"{title}\nfilled: reach >= {reach_bar:g}, open: less, x: fell; dashed: "
+                 f"{clear_bar * 1000:g} mm", fontsize=9)
     fig.savefig(path)
     plt.close(fig)
     return str(path)
