@@ -10,6 +10,8 @@
     watschel-sim feet [--profile sim] [--duration 5] [--check 30]
     watschel-sim sweep-speed [--gait paper] [--profiles sim,real] [--speeds 50,100,200,400,600] [--out DIR]
     watschel-sim sweep [--feet A,B] [--servo-speeds 50,100] [--timing-scale 0.8,1] [--friction 1] | --grid F.yaml
+    watschel-sim throw [--speeds 50,100] [--alphas 0.1,0.2] [--factors 1,1.6] [--variants pure,drag,from_stand]
+                       [--foot F] [--out DIR] [--json] [--quiet]   (the lean-throw map, watschel_sim.throw)
 tune, feet, sweep-speed and sweep take `--ray [HOST:PORT]`: their episodes run as Ray tasks on that cluster,
 or on a local Ray instance without an address (watschel_sim.executor, docs/sweeps.md).
     watschel-sim identify STEP.csv [--dry-run] [--json]   (watschel_sim.identify.main)
@@ -790,6 +792,90 @@ def add_sweep(sub) -> None:
     p.set_defaults(func=cmd_sweep)
 
 
+# ---------------------------------------------------------------------- throw (the lean-throw map)
+def _throw_table(rows: list[dict]) -> str:
+    lines = ["| variant | alpha | factor | segment | reach | left foot clearance | peak roll (commanded) | fell | ok |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        if r["skipped"]:
+            lines.append(f"| {r['variant']} | {r['alpha_rad']:g} rad | {r['factor']:g} | skipped: {r['skipped']} "
+                         "| | | | | |")
+            continue
+        reach, lift = r["reach"], r["clearance_m"]
+        lines.append(f"| {r['variant']} | {r['alpha_rad']:g} rad | {r['factor']:g} | {r['segment_s'] * 1000:.0f} ms | "
+                     f"{'-' if reach is None else f'{reach:.2f}'} | {'-' if lift is None else f'{lift * 1000:.1f} mm'} | "
+                     f"{r['roll_peak_rad']:.2f} ({r['roll_commanded_rad']:.2f}) rad | "
+                     + (f"yes, at {r['fall_time_s']:.2f} s" if r["fell"] else "no") + f" | {'yes' if r['ok'] else 'no'} |")
+    return "\n".join(lines)
+
+
+def cmd_throw(args) -> int:
+    from tqdm import tqdm
+
+    from watschel_core.files import write_table
+
+    from .description import load_feet
+    from .episodes import load_robustness
+    from .plots import fig_throw
+    from .throw import ALPHAS_RAD, COLUMNS, FACTORS, SPEEDS_DEG_S, VARIANTS, check_grid, summarize, throw_map
+
+    names = {k: f"argument --{k}:" for k in ("speeds", "alphas", "factors", "variants")}
+    axes = check_grid(args.speeds or SPEEDS_DEG_S, args.alphas or ALPHAS_RAD, args.factors or FACTORS,
+                      args.variants or VARIANTS, names)
+    if args.foot is not None:
+        try:
+            load_feet()[args.foot]
+        except ValueError as e:
+            raise bad("--foot", e) from None
+    writable_dir(args.out, "--out")
+    n = len(axes[0]) * len(axes[1]) * len(axes[2]) * len(axes[3])
+    with tqdm(total=n, desc="throw", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar:
+        rows = throw_map(*axes, foot=args.foot, on_row=lambda r: bar.update(1))
+    c = load_robustness().constraints
+    out = Path(args.out)
+    csv_path = write_table(out / "throw.csv", COLUMNS, rows)
+    foot = rows[0]["foot"]
+    png = fig_throw(rows, out / "fig_throw.png", f"watschel-sim throw, foot {foot}: the left foot's lift over the "
+                    "throw -alpha -> +alpha (pure, drag) or stand -> +alpha (from_stand)")
+    per_speed = summarize(rows, c)
+    doc = {"foot": foot, "constraints": c.as_dict(), "speeds_deg_s": axes[0], "alphas_rad": axes[1],
+           "factors": axes[2], "variants": axes[3], "per_speed": per_speed,
+           "files": {"csv": csv_path.name, "png": Path(png).name}}
+    with open(out / "summary.json", "w") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+    if args.json:
+        print(json.dumps(dict(doc, rows=rows), indent=2))
+        return 0
+    for key, s in per_speed.items():
+        print(f"\n### {key} deg/s, foot {foot}")
+        print(_throw_table([r for r in rows if r["servo_speed_deg_s"] == s["servo_speed_deg_s"]]))
+        print(s["verdict"])
+    print(f"\nwrote {csv_path}, {out / 'summary.json'}, {png}")
+    return 0
+
+
+def add_throw(sub) -> None:
+    p = sub.add_parser("throw", help="the lean-throw map: can the servo throw the body over so that the unloaded "
+                       "foot lifts 2 mm while the joints reach 0.8 of the move, without a fall (docs/walk.md)")
+    p.add_argument("--speeds", type=number_list(low=0, low_open=True, unit="deg/s"), default=None, metavar="V,..",
+                   help="servo speeds in deg/s (default 50,100,200,400,600; range: config/twin.yaml servo.ranges)")
+    p.add_argument("--alphas", type=number_list(low=0, low_open=True, high=math.pi / 2, high_open=True, unit="rad"),
+                   default=None, metavar="A,..", help="lean amplitudes in rad, in (0, pi/2) (default 0.1,0.15,0.2,0.25,0.3)")
+    p.add_argument("--factors", type=number_list(low=0, low_open=True), default=None, metavar="K,..",
+                   help="the throw lasts K x its largest joint travel / the servo speed, K in (0, 10] "
+                        "(default 1,1.3,1.6,2), at least 2 servo frames")
+    p.add_argument("--variants", type=name_list, default=None, metavar="V,..",
+                   help="pure (only the roll), drag (the left foot also moves 2 cm), from_stand (no left lean "
+                        "first); default all three")
+    _foot_arg(p)
+    p.add_argument("--out", default="out/throw", help="folder of throw.csv, summary.json, fig_throw.png "
+                                                      "(default out/throw)")
+    p.add_argument("--json", action="store_true", help="print summary.json with the rows")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_throw)
+
+
 # ---------------------------------------------------------------------- identify
 def cmd_identify(args) -> int:
     from .identify import main as identify_main
@@ -870,7 +956,7 @@ def add_replay(sub) -> None:
 
 
 SUBCOMMANDS = [add_render, add_walk, add_fil_robustness, add_tune, add_feet, add_sweep_speed, add_sweep, add_robustness,
-               add_identify, add_replay]
+               add_throw, add_identify, add_replay]
 
 
 def build_parser() -> argparse.ArgumentParser:
