@@ -226,10 +226,12 @@ def summarize(rows: list[dict], constraints=None) -> dict:
                        + describe(best))
         elif best is not None:
             verdict = (f"{s:g} deg/s: no throw lifts {c.clearance_min_m * 1000:g} mm with reach >= {c.reach_min:g} "
-                       f"and no fall ({len(lifted)} lift it otherwise); of those that reach, the highest: "
+                       f"and no fall ({len(lifted)} of {len(mine)} lift it 2 mm, falls included); of those that reach, the "
+                       "highest: "
                        + describe(best))
         else:
-            verdict = f"{s:g} deg/s: no throw reaches {c.reach_min:g} without a fall ({len(lifted)} lift it otherwise)"
+            verdict = (f"{s:g} deg/s: no throw reaches {c.reach_min:g} without a fall ({len(lifted)} of {len(mine)} lift "
+                       f"the foot {c.clearance_min_m * 1000:g} mm, falls included)")
         out[f"{s:g}"] = {"servo_speed_deg_s": s, "rows": len(mine), "ok_rows": len(ok),
                          "fell": sum(bool(r["fell"]) for r in mine), "skipped": sum(bool(r["skipped"]) for r in mine),
                          "best": best, "best_is_ok": bool(ok), "verdict": verdict}
