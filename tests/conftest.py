@@ -153,13 +153,71 @@ def parameter_value(v):
     return ParameterValue(type=T.PARAMETER_DOUBLE_ARRAY, double_array_value=[float(x) for x in v])
 
 
-def set_parameters(node, executor, service: str, params: dict, timeout: float = 10.0):
-    """SetParameters on `service` (e.g. '/lip_node/set_parameters'); returns the per-parameter results."""
+def call_service(node, executor, srv_type, name: str, request, timeout: float = 10.0, tries: int = 3,
+                 wait: float = 10.0, alive=None, client=None):
+    """The response to `request` on service `name`, sent again when no answer came within `timeout` s,
+    up to `tries` sends in all.
+
+    Why resend: a DDS service can lose the response to a client whose response reader the server has
+    not matched yet (`service_is_ready` sees only the request side); seen on a loaded CI machine, where
+    twin_node's get_parameters went unanswered for 20 s. Only idempotent calls may go through here:
+    the parameter services' get / list / set (setting the same value again gives the same state; a node
+    that republishes on a change may republish once more). Every send is a new `call_async` on the same
+    client (the server answers each); an answer to an earlier send counts too.
+
+    Waits up to `wait` s for the service (spinning `executor`), stopping early when `alive()` is False
+    (e.g. the server's process ended). Uses `client` when given, else creates one and destroys it.
+    Raises AssertionError naming the service, the tries and the time waited when nothing answered."""
+    def dead():
+        return alive is not None and not alive()
+
+    own = client is None
+    if own:
+        client = node.create_client(srv_type, name)
+    futures = []
+    try:
+        t0 = time.monotonic()
+        spin_for(executor, lambda: client.service_is_ready() or dead(), wait)
+        if not client.service_is_ready():
+            why = "its server's process ended" if dead() else f"not up within {wait:g} s"
+            raise AssertionError(f"no service {name}: {why}")
+        t1 = time.monotonic()
+        for _ in range(tries):
+            futures.append(client.call_async(request))
+            if spin_for(executor, lambda: any(f.done() for f in futures), timeout):
+                return next(f for f in futures if f.done()).result()
+        raise AssertionError(f"no answer from {name} in {tries} tries of {timeout:g} s "
+                             f"({time.monotonic() - t1:.1f} s of calls, {time.monotonic() - t0:.1f} s in all)")
+    finally:
+        for f in futures:
+            if not f.done():
+                client.remove_pending_request(f)
+        if own:
+            node.destroy_client(client)
+
+
+def _parameter_service(node_name_or_service: str, kind: str) -> str:
+    """'/lip_node/set_parameters' stays as it is; 'lip_node' or '/lip_node' becomes '/lip_node/<kind>'."""
+    if node_name_or_service.endswith(f"/{kind}"):
+        return node_name_or_service
+    return f"/{node_name_or_service.strip('/')}/{kind}"
+
+
+def set_parameters(node, executor, node_name_or_service: str, params: dict, timeout: float = 10.0, **kw):
+    """SetParameters on a node ('lip_node') or its service ('/lip_node/set_parameters'): the per-parameter
+    results (rcl_interfaces SetParametersResult), in the order of `params`. Resent as `call_service` does
+    (`timeout` per try; `tries`, `wait`, `alive`, `client` pass through): setting is idempotent."""
     from rcl_interfaces.msg import Parameter
     from rcl_interfaces.srv import SetParameters
-    client = node.create_client(SetParameters, service)
-    assert client.wait_for_service(timeout_sec=10)
     req = SetParameters.Request(parameters=[Parameter(name=k, value=parameter_value(v)) for k, v in params.items()])
-    future = client.call_async(req)
-    assert spin_for(executor, future.done, timeout)
-    return future.result().results
+    service = _parameter_service(node_name_or_service, "set_parameters")
+    return call_service(node, executor, SetParameters, service, req, timeout=timeout, **kw).results
+
+
+def get_parameters(node, executor, node_name_or_service: str, names, timeout: float = 10.0, **kw):
+    """GetParameters of `names` on a node ('lip_node') or its service ('/lip_node/get_parameters'): the
+    rcl_interfaces ParameterValue list, in the order of `names`. Resent as `call_service` does."""
+    from rcl_interfaces.srv import GetParameters
+    service = _parameter_service(node_name_or_service, "get_parameters")
+    req = GetParameters.Request(names=list(names))
+    return call_service(node, executor, GetParameters, service, req, timeout=timeout, **kw).values
