@@ -29,11 +29,11 @@ import pytest
 from builtin_interfaces.msg import Duration
 from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from conftest import ROOT, NodeProcess, parameter_value
+from conftest import ROOT, NodeProcess, get_parameters, set_parameters
 from watschel_core.config import ConfigError, load_geometry
 from watschel_core.messages import split_seconds, trajectory_msg
 from watschel_core.numbers import number
@@ -378,7 +378,7 @@ class ParameterClient:
     """SetParameters / GetParameters of one node through the test's own rclpy node."""
 
     def __init__(self, node, executor, node_name: str):
-        self.ex = executor
+        self.node, self.ex, self.name = node, executor, node_name
         self.set = node.create_client(SetParameters, f"/{node_name}/set_parameters")
         self.get = node.create_client(GetParameters, f"/{node_name}/get_parameters")
 
@@ -390,26 +390,11 @@ class ParameterClient:
                 return True
         return False
 
-    def _call(self, client, request, timeout=10.0, tries=3):
-        """The answer to `request`, sent again up to `tries` times: a DDS service can lose the response to a
-        client whose response reader the server has not matched yet (wait_for_service sees only the request
-        side), seen once on a loaded CI machine. Get and set (of the same value) are idempotent."""
-        for _ in range(tries):
-            future = client.call_async(request)
-            end = time.monotonic() + timeout
-            while not future.done() and time.monotonic() < end:
-                self.ex.spin_once(timeout_sec=0.05)
-            if future.done():
-                return future.result()
-            client.remove_pending_request(future)
-        raise AssertionError(f"no answer from {client.srv_name} in {tries} tries of {timeout} s")
-
     def value(self, name: str):
-        return python_value(self._call(self.get, GetParameters.Request(names=[name])).values[0])
+        return python_value(get_parameters(self.node, self.ex, self.name, [name], client=self.get)[0])
 
     def set_value(self, name: str, value):
-        req = SetParameters.Request(parameters=[Parameter(name=name, value=parameter_value(value))])
-        return self._call(self.set, req).results[0]
+        return set_parameters(self.node, self.ex, self.name, {name: value}, client=self.set)[0]
 
 
 NAN_, INF_ = math.nan, math.inf
