@@ -14,10 +14,10 @@ from pathlib import Path
 
 import pytest
 import yaml
-from rcl_interfaces.srv import GetParameters, ListParameters
+from rcl_interfaces.srv import ListParameters
 from rclpy.parameter import parameter_value_to_python
 
-from conftest import ROOT, ros_shell, sh, spin_for
+from conftest import ROOT, call_service, get_parameters, ros_shell, sh
 
 BRINGUP = ROOT / "watschel_bringup"
 LAUNCH_FILES = sorted((BRINGUP / "launch").glob("*.launch.py"))
@@ -138,24 +138,14 @@ def test_every_parameter_file_is_used_and_commented():
         assert len(lines) - 2 == len(names), path
 
 
-def _call(node, ex, srv_type, service: str, request, proc):
-    client = node.create_client(srv_type, service)
-    try:
-        spin_for(ex, lambda: client.service_is_ready() or proc.poll() is not None, 30.0)
-        assert client.service_is_ready(), f"no service {service}"
-        future = client.call_async(request)
-        assert spin_for(ex, future.done, 10.0), f"{service} did not answer"
-        return future.result()
-    finally:
-        node.destroy_client(client)
-
-
 def _declared(node, ex, name: str, proc) -> dict:
     """name -> value of every parameter the running node `name` declared (its parameter services)."""
-    names = list(_call(node, ex, ListParameters, f"/{name}/list_parameters", ListParameters.Request(),
-                       proc).result.names)
-    values = _call(node, ex, GetParameters, f"/{name}/get_parameters", GetParameters.Request(names=names),
-                   proc).values
+    def alive():
+        return proc.poll() is None
+
+    names = list(call_service(node, ex, ListParameters, f"/{name}/list_parameters", ListParameters.Request(),
+                              wait=30.0, alive=alive).result.names)
+    values = get_parameters(node, ex, name, names, wait=30.0, alive=alive)
     return {n: parameter_value_to_python(v) for n, v in zip(names, values)}
 
 
