@@ -4,10 +4,9 @@ import pytest
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterType
-from rcl_interfaces.srv import GetParameters
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import ROOT, set_parameters, spin_for
+from conftest import ROOT, get_parameters, set_parameters, spin_for
 from watschel_core.names import POSE_NAMES, TASK_TOPIC
 from watschel_core.ros import sequence_qos
 from watschel_core.sequence import KeyframeSequence, trajectory_arrays
@@ -85,12 +84,8 @@ def test_lip_node_republishes_on_parameter_change_and_rejects_bad_values(start_n
 
 
 def _get(node, ex, names):
-    client = node.create_client(GetParameters, "/lip_node/get_parameters")
-    assert client.wait_for_service(timeout_sec=10)
-    future = client.call_async(GetParameters.Request(names=list(names)))
-    assert spin_for(ex, future.done, 10)
     return [v.double_value if v.type == ParameterType.PARAMETER_DOUBLE else v.integer_value
-            for v in future.result().values]
+            for v in get_parameters(node, ex, "lip_node", names)]
 
 
 def test_lip_node_survives_bad_runtime_values_and_takes_integers(start_node, ros_node):

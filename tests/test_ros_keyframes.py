@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import ROOT, set_parameters, spin_for
+from conftest import ROOT, get_parameters, set_parameters, spin_for
 from watschel_core.messages import trajectory_msg
 from watschel_core.names import POSE_NAMES, TASK_TOPIC, TOPIC
 from watschel_core.ros import sequence_qos
@@ -102,33 +102,22 @@ def test_script_api_rejects_invalid_sequence():
 
 
 def test_publisher_republishes_on_parameter_change(start_node, ros_node):
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
     node, _, ex = ros_node
     got = subscribe(node)
     proc = start_node("watschel_keyframes.publisher_node", {"cycles": 1})
     assert spin_for(ex, lambda: got, 20), proc.output()
     assert len(got[-1].points) == 8
-    client = node.create_client(SetParameters, "/keyframe_publisher/set_parameters")
-    assert client.wait_for_service(timeout_sec=10)
-    req = SetParameters.Request(parameters=[Parameter(
-        name="cycles", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=2))])
-    future = client.call_async(req)
-    assert spin_for(ex, lambda: future.done() and len(got) >= 2, 10), proc.output()
+    set_parameters(node, ex, "keyframe_publisher", {"cycles": 2})
+    assert spin_for(ex, lambda: len(got) >= 2, 10), proc.output()
     assert len(got[-1].points) == 12
 
 
 def _set_params(node, ex, service, params):
-    return set_parameters(node, ex, service, params, timeout=20)
+    return set_parameters(node, ex, service, params)
 
 
 def _get_param(node, ex, service, name):
-    from rcl_interfaces.srv import GetParameters
-    client = node.create_client(GetParameters, service)
-    assert client.wait_for_service(timeout_sec=10)
-    future = client.call_async(GetParameters.Request(names=[name]))
-    assert spin_for(ex, future.done, 10)
-    v = future.result().values[0]
+    v = get_parameters(node, ex, service, [name])[0]
     return (v.integer_value, v.string_value, v.double_value)[[2, 4, 3].index(v.type)]
 
 

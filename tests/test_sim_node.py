@@ -8,14 +8,13 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import PointStamped, PoseStamped
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.msg import ParameterType
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import spin_for
+from conftest import get_parameters, set_parameters, spin_for
 from watschel_core.config import load_geometry
 from watschel_core.messages import trajectory_msg
 from watschel_core.names import TOPIC
@@ -127,23 +126,11 @@ def test_twin_node_rejects_bad_parameters(start_node):
 
 def _set(node, ex, name, value):
     """Set one twin_node parameter at runtime (the set_parameters service): the SetParametersResult."""
-    kind, field = {int: (ParameterType.PARAMETER_INTEGER, "integer_value"),
-                   float: (ParameterType.PARAMETER_DOUBLE, "double_value"),
-                   str: (ParameterType.PARAMETER_STRING, "string_value")}[type(value)]
-    v = ParameterValue(type=kind, **{field: value})
-    cli = node.create_client(SetParameters, "/twin_node/set_parameters")
-    assert cli.wait_for_service(timeout_sec=20)
-    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=v)]))
-    assert spin_for(ex, fut.done, 20)
-    return fut.result().results[0]
+    return set_parameters(node, ex, "twin_node", {name: value}, wait=20.0)[0]
 
 
 def _get(node, ex, name):
-    cli = node.create_client(GetParameters, "/twin_node/get_parameters")
-    assert cli.wait_for_service(timeout_sec=20)
-    fut = cli.call_async(GetParameters.Request(names=[name]))
-    assert spin_for(ex, fut.done, 20)
-    v = fut.result().values[0]
+    v = get_parameters(node, ex, "twin_node", [name], wait=20.0)[0]
     return v.integer_value if v.type == ParameterType.PARAMETER_INTEGER else v.double_value
 
 
