@@ -430,7 +430,8 @@ def test_studio_calibrate_page(slow_chip, servos, geometry, tmp_path):
             page._guard(page.press, b)
         assert page.wizard.pulse == 1650 + 59 and "pulse 1709 us" in page.prompt.content
         time.sleep(6.0)                                        # > the chip's 5 s: the keepalive holds the mode
-        s = page.bridge.status()
+        with page._lock:                                       # the keepalive thread shares the port: one reader at a time
+            s = page.bridge.status()
         assert s.calibrating and s.pulses[0] == 1709
         for _ in range(8):
             page._guard(page.press, "Record")
