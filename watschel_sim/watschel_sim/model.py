@@ -367,10 +367,17 @@ def apply_config(spec: mujoco.MjSpec, cfg: TwinConfig, geometry: Geometry) -> No
 
 
 # ----------------------------------------------------------------------------- poses
+STAND_DECIMALS = 12  # rad: 1e-12, far below a servo pulse (1e-3 rad), far above 1 ulp (1e-16)
+
+
 def standing_joints(config: TwinConfig | None = None, geometry: Geometry | None = None) -> np.ndarray:
-    """Joint angles (4,) of the standing keyframe (twin.yaml `standing`, through the IK)."""
+    """Joint angles (4,) of the standing keyframe (twin.yaml `standing`, through the IK), rounded to STAND_DECIMALS.
+
+    Rounded because numpy's arccos/arctan2 may differ in the last bit between CPUs (SIMD dispatch): the
+    generated MJCF keyframe (urdf/*.xml) must be the same on every machine that regenerates it."""
     cfg = config or load_twin_config()
-    return np.asarray(inverse(np.array(cfg.standing), geometry or load_geometry(), method="analytic"), float)
+    q = inverse(np.array(cfg.standing), geometry or load_geometry(), method="analytic")
+    return np.round(np.asarray(q, float), STAND_DECIMALS)
 
 
 def hinge_map(model: mujoco.MjModel):
