@@ -22,7 +22,16 @@ from watschel_sim.episodes import (
     speed_of_profile,
     speed_profile,
 )
-from watschel_sim.tune import Score, SearchSpace, TuneSettings, reach_seeds, tune, tuned_keys, write_profile
+from watschel_sim.tune import (
+    Score,
+    SearchSpace,
+    TuneSettings,
+    reach_seeds,
+    tune,
+    tuned_keys,
+    write_profile,
+    write_tuned_gait,
+)
 from watschel_sim.walk import Perturbation, lean_steps, perturbed_twin, sweep_servo, walk
 
 CLI = [sys.executable, "-m", "watschel_sim.cli"]
@@ -154,7 +163,8 @@ def test_segments_shorter_than_two_frames_are_refused():
     assert st.low == pytest.approx(0.04) and st.high == 2.0
     assert TuneSettings().validate().low == 0.02     # the unconstrained search keeps its box
     for kw, word in (({"servo_speed": 20.0}, "servo_speed"), ({"servo_speed": float("nan")}, "servo_speed"),
-                     ({"servo_speed": 100, "amplitudes": True}, "timing only")):
+                     ({"servo_speed": 100, "amplitudes": True, "alpha_scale": (1.2, 1.1)}, "alpha_scale"),
+                     ({"servo_speed": 100, "amplitudes": True, "low": 0.03}, "shorter than 2 servo frames")):
         with pytest.raises(ValueError, match=word):
             TuneSettings(**kw).validate()
 
@@ -186,6 +196,34 @@ def test_short_constrained_tune_is_deterministic_and_writes_speed_profile(tmp_pa
     assert t["servo_speed_deg_s"] == 200 and t["feasible"] == res.feasible
     assert list(t["twin_outcomes"]) == res.perturbations and t["constraints"]["reach_min"] == ROB.constraints.reach_min
     assert t["violation"] == pytest.approx(res.score.violation, abs=1e-4)
+
+
+def test_constrained_tune_with_amplitudes_writes_a_new_gait_with_the_speed_profile(tmp_path):
+    """--servo-speed S --amplitudes: durations and the 3 amplitudes on the robustness set; the scaled keyframes
+    (IK-checked) and profile speed_<S> go to a new gait file, its tuning record naming the amplitudes."""
+    path = _gait_without_speed_profiles(tmp_path / "paper.yaml")
+    st = TuneSettings(gait=str(path), servo_speed=400, generations=2, population=3, elite=1, episode_s=1.0,
+                      check_s=0.0, workers=1, seed=3, amplitudes=True, alpha_scale=(0.6, 0.9), step_scale=(0.8, 1.0),
+                      hip_z_offset=(0.0, 0.002))
+    res = tune(st, progress=False)
+    a = res.amplitudes
+    assert 0.6 <= a["alpha_scale"] <= 0.9 and 0.8 <= a["step_scale"] <= 1.0 and 0 <= a["hip_z_offset"] <= 0.002
+    assert res.profile == "speed_400" and len(res.score.twins) == len(ROB.twins())
+    src = load_gait(path)
+    out = write_tuned_gait(tmp_path / "paper_400.yaml", res, res.profile)
+    g = load_gait(out)
+    for k in res.tuned:   # every tuned keyframe scaled as the result says
+        want = np.array(src.keyframes[k]) * [1, a["alpha_scale"], a["step_scale"], a["step_scale"]] \
+            + [a["hip_z_offset"], 0, 0, 0]
+        np.testing.assert_allclose(g.keyframes[k], want, atol=1e-6)
+    np.testing.assert_array_equal(g.keyframes["stand_up"], src.keyframes["stand_up"])
+    assert g.profiles["speed_400"] == pytest.approx(res.durations)
+    t = g.raw["profiles"]["speed_400"]["tuning"]
+    assert t["servo_speed_deg_s"] == 400 and t["amplitudes"] == pytest.approx(a) and "--amplitudes" in \
+        g.raw["profiles"]["speed_400"]["note"]
+    assert "--servo-speed 400" in out.read_text().splitlines()[0]
+    with pytest.raises(ValueError, match="new file"):
+        write_tuned_gait(path, res, res.profile)
 
 
 # ---------------------------------------------------------------------- the profile walk picks
@@ -226,7 +264,8 @@ def test_cli_rejections(tmp_path):
             (["walk", "--servo-speed", "nan"], "argument --servo-speed"),
             (["tune", "--servo-speed", "20", "--dry-run"], "argument --servo-speed: must be in"),
             (["tune", "--servo-speed", "100", "--low", "0.02", "--dry-run"], "shorter than 2 servo frames"),
-            (["tune", "--servo-speed", "100", "--amplitudes", "--dry-run"], "argument --servo-speed"),
+            (["tune", "--servo-speed", "100", "--amplitudes", "--alpha-scale", "1", "0.5", "--dry-run"],
+             "alpha_scale"),
             (["robustness", "--servo-speed", "inf"], "argument --servo-speed"),
             (["robustness", "--gait", str(bare), "--servo-speed", "100"], "argument --profile: "),
             (["robustness", "--profile", "nope"], "argument --profile"),

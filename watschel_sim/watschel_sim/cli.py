@@ -350,8 +350,6 @@ def cmd_tune(args) -> int:
         from .walk import sweep_servo
 
         sweep_servo(args.servo_speed, "argument --servo-speed:")   # twin.yaml's plausible range
-        if args.amplitudes:
-            raise bad("--servo-speed", "the constrained search tunes the timing only: leave out --amplitudes")
     st.validate()  # ValueError naming the setting: exit 2
     if args.servo_speed is not None and args.plot:
         writable_file(args.plot, "--plot")

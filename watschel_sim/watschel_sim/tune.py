@@ -21,7 +21,9 @@ swing foot clearance_min_m in every step and walks forward. Ranking: feasible ca
 worst-case distance; then infeasible ones by their summed normalised violation (Constraints.violation),
 smallest first, so the search moves toward feasibility. Generation 0 also holds "reach seeds": each segment
 as long as its largest joint travel takes at the slowest servo of the set, x REACH_SEED_MARGINS. The result
-is written as profile speed_<S>; where no candidate is feasible the least-violating one is, marked so.
+is written as profile speed_<S>; where no candidate is feasible the least-violating one is, marked so. With
+`amplitudes` too, the constrained search also scales the keyframes (below) and writes a new gait file whose
+profile speed_<S> is the result.
 
 With `amplitudes` the search also scales the tuned keyframes (the start's and the cycle's, not
 stand_up/stand_down) in IK variables: alpha x alpha_scale, stepp_diff_1/2 x step_scale, hip_z +
@@ -112,8 +114,6 @@ class TuneSettings:
         if self.constrained:
             sweep_servo(number(self.servo_speed, "tune: 'servo_speed' (deg/s)", low=0, low_open=True),
                         "tune: 'servo_speed'")
-            if self.amplitudes:
-                raise ValueError("tune: the constrained search (servo_speed) tunes the timing only, not amplitudes")
             c = (robustness or load_robustness()).constraints
             low = c.min_segment_s if self.low is None else self.low
             number(low, "tune: 'low'", low=0, low_open=True)
@@ -603,7 +603,8 @@ def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float):
 
 def reach_seeds(space: SearchSpace, speed_rad_s: float, margins=REACH_SEED_MARGINS) -> list[np.ndarray]:
     """Candidates whose every segment lasts `margin` x its largest joint travel / speed_rad_s (the travel from
-    each keyframe that precedes it in the playback order), clipped into the box."""
+    each keyframe that precedes it in the playback order), clipped into the box; with amplitudes, the keyframes
+    unchanged (none when that is outside the amplitude box)."""
     g = space.gait
     poses = g.joint_poses()
     order = list(g.start) + list(g.cycle) * 2
@@ -611,7 +612,10 @@ def reach_seeds(space: SearchSpace, speed_rad_s: float, margins=REACH_SEED_MARGI
     for a, b in zip(order[:-1], order[1:]):
         if b in travel:
             travel[b] = max(travel[b], float(np.max(np.abs(poses[b] - poses[a]))))
-    return [space.clip([m * travel[k] / speed_rad_s for k in space.keys]) for m in margins]
+    if space.amplitudes and not space.unchanged_in_box():
+        return []   # the seeds time the unchanged keyframes
+    amps = list(NO_CHANGE) if space.amplitudes else []
+    return [space.clip([m * travel[k] / speed_rad_s for k in space.keys] + amps) for m in margins]
 
 
 def trade_off(scored: dict, space: SearchSpace, constraints) -> dict:
@@ -739,6 +743,10 @@ def constrained_record(result: TuneResult) -> dict:
     elif result.checked:
         t["check_failed"] = [c.as_dict() for c in result.checked]
     t["candidates_evaluated"] = result.evaluated
+    if s.amplitudes:
+        t["amplitude_search"] = {**{k: list(getattr(s, k)) for k in AMPLITUDE_NAMES}, "local": s.local}
+        t["amplitudes"] = result.amplitudes
+        t["rejected_unreachable"] = result.rejected_unreachable
     t["twin_outcomes"] = twins
     to = result.trade_off or {}
     t["trade_off"] = {k: to.get(k) for k in ("candidates", "feasible", "reaching_on_every_twin", "lifting_on_every_twin")}
@@ -782,7 +790,9 @@ def tuning_record(result: TuneResult) -> dict:
 def profile_note(result: TuneResult) -> str:
     if result.settings.constrained:
         return (f"tuned for a {result.settings.servo_speed:g} deg/s servo by `watschel-sim tune --servo-speed "
-                f"{result.settings.servo_speed:g}` (constrained search over {len(result.tuned)} segment durations on the "
+                f"{result.settings.servo_speed:g}{' --amplitudes' if result.settings.amplitudes else ''}` (constrained "
+                f"search over {len(result.tuned)} segment durations"
+                f"{' and 3 keyframe amplitudes' if result.settings.amplitudes else ''} on the "
                 "robustness set of config/robustness.yaml; docs/walk.md): "
                 + ("meets every constraint" if result.feasible else "INFEASIBLE: the least-violating candidate found"))
     return (f"tuned in the twin by `watschel-sim tune` (cross-entropy search over {len(result.tuned)} segment durations"
@@ -801,6 +811,10 @@ def write_profile(path, name: str, result: TuneResult) -> Path:
     return set_profile(path, name, durations, note=profile_note(result), tuning=tuning_record(result))
 
 
+def _text(x, scale: float, fmt: str) -> str:
+    return "none measured" if x is None else format(x * scale, fmt)
+
+
 def tuned_gait_header(result: TuneResult, name: str) -> str:
     """The comment at the top of a tuned gait file: how it derives from its source."""
     if not result.amplitudes:
@@ -808,7 +822,8 @@ def tuned_gait_header(result: TuneResult, name: str) -> str:
     src = load_gait(result.gait_file)
     am, s, sc = result.amplitudes, result.settings, result.score
     return "\n".join([
-        f"{name}: derived from {Path(result.gait_file).name} by `watschel-sim tune --amplitudes` (docs/walk.md).",
+        f"{name}: derived from {Path(result.gait_file).name} by `watschel-sim tune --amplitudes"
+        + (f" --servo-speed {s.servo_speed:g}" if s.constrained else "") + "` (docs/walk.md).",
         f"Keyframes {', '.join(result.tuned)}: alpha x{am['alpha_scale']:g}, stepp_diff_1 and stepp_diff_2 "
         f"x{am['step_scale']:g}, hip_z {am['hip_z_offset'] * 1000:+g} mm",
         f"(the others, {', '.join(k for k in src.keyframes if k not in result.tuned)}, as in the source). "
@@ -819,9 +834,15 @@ def tuned_gait_header(result: TuneResult, name: str) -> str:
         f"step_scale {list(s.step_scale)}, hip_z_offset {list(s.hip_z_offset)} m, generation 0 "
         + (f"around profile '{s.base_profile}' (log-std {s.local:g})" if s.local > 0 else "log-uniform")
         + f", foot {s.foot or 'default'}.",
-        f"Score (worst {s.episode_s:g} s distance over {len(result.perturbations)} twins, nominal and friction/mass/"
-        f"servo speed x{1 - s.spread:g}/x{1 + s.spread:g}): {sc.score_m * 1000:.1f} mm; nominal "
-        f"{sc.nominal_m * 1000:.1f} mm in {s.episode_s:g} s = {result.speed_m_s * 100:.2f} cm/s."])
+        (f"Score (worst {s.episode_s:g} s distance over {len(result.perturbations)} twins, nominal and friction/mass/"
+         f"servo speed x{1 - s.spread:g}/x{1 + s.spread:g}): {sc.score_m * 1000:.1f} mm; nominal "
+         f"{sc.nominal_m * 1000:.1f} mm in {s.episode_s:g} s = {result.speed_m_s * 100:.2f} cm/s." if not s.constrained else
+         f"Constrained search for a {s.servo_speed:g} deg/s servo on the {len(result.perturbations)} twins of "
+         f"config/robustness.yaml: " + ("meets every constraint" if result.feasible else
+                                         f"INFEASIBLE, violation {sc.violation:.3f}")
+         + f"; worst reach {_text(sc.reach_min, 1, '.2f')}, worst clearance {_text(sc.clearance_min_m, 1000, '.2f')} mm; "
+         "nominal "
+         f"{sc.nominal_m * 1000:.1f} mm in {s.episode_s:g} s.")])
 
 
 def write_tuned_gait(path, result: TuneResult, profile: str = "sim") -> Path:
