@@ -730,7 +730,7 @@ def constrained_record(result: TuneResult) -> dict:
     t = {"method": f"constrained cross-entropy, seed {s.seed}, {s.generations} generations x {s.population} "
                    f"candidates, elite {s.elite}, bounds [{s.low:g}, {s.high:g}] s, rounded to 1 ms",
          "servo_speed_deg_s": float(s.servo_speed), "foot": s.foot or "default",
-         "generation_0_seeds": "profiles " + ", ".join(p for p in (result.profile, s.base_profile, "real"))
+         "generation_0_seeds": "profiles " + ", ".join(dict.fromkeys((result.profile, s.base_profile, "real")))
                                + f" where present (clipped into the box), reach seeds x{list(REACH_SEED_MARGINS)}, "
                                "then log-uniform samples",
          "constraints": result.constraints, "episode_s": s.episode_s, "twins": result.perturbations,
