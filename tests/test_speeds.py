@@ -226,6 +226,20 @@ def test_constrained_tune_with_amplitudes_writes_a_new_gait_with_the_speed_profi
         write_tuned_gait(path, res, res.profile)
 
 
+def test_verdict_names_each_failed_constraint_with_its_value():
+    from watschel_sim.episodes import verdict
+    base = {"keyframe_reach": {"min": 0.85}, "foot_clearance_m": {"min_m": 0.0025}, "fell": False, "distance_m": 0.04}
+    assert verdict(base).startswith("meets the constraints of config/robustness.yaml on this twin")
+    bad = dict(base, keyframe_reach={"min": -0.02}, foot_clearance_m={"min_m": -0.00042})
+    line = verdict(bad)
+    assert line.startswith("does NOT meet") and "reach >= 80 %: no (-2 %)" in line
+    assert "clearance >= 2 mm in every step: no (-0.42 mm)" in line and "fall" not in line.split("docs")[0].split(";")[-1]
+    fell = verdict(dict(base, fell=True, distance_m=0.01))
+    assert "forward without a fall: no (10.0 mm, fell: yes)" in fell and "reach" not in fell
+    assert "reach >= 80 %: no (-)" in verdict(dict(base, keyframe_reach={"min": None}))   # nothing measured fails
+    assert len(line.splitlines()) == 1
+
+
 # ---------------------------------------------------------------------- the profile walk picks
 def test_pick_profile_by_servo_speed(tmp_path):
     real = load_gait(PAPER).durations("real")

@@ -23,6 +23,7 @@ from watschel_keyframes.gait import Gait, gait_path, load_gait
 from watschel_keyframes.ros import receive_sequence
 from watschel_keyframes.table import keyframe_table
 from watschel_lip.report import footstep_table
+from watschel_sim.episodes import verdict
 from watschel_sim.render import available_gl
 from watschel_sim.walk import EPISODE_S, headline
 
@@ -149,6 +150,7 @@ def stage_walk(report: dict | None, twin: subprocess.Popen, timeout: float, t_st
               file=sys.stderr)
         return 1
     print(headline(report))
+    print(verdict(report))
     print(f"report: {report['report_dir']} ({', '.join(sorted(report['files'].values()))})")
     print(f"demo finished in {time.monotonic() - t_start:.1f} s")
     return 0 if not report["fell"] else 1

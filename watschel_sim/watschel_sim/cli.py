@@ -217,6 +217,7 @@ def cmd_walk(args) -> int:
             raise bad("--firmware", e) from None
     if not args.no_video:
         select_gl()  # before anything imports mujoco
+    from .episodes import verdict
     from .report import summary, write_report
     from .walk import EPISODE_S, MAX_EPISODE_S, headline, plan_episode, walk
 
@@ -243,6 +244,7 @@ def cmd_walk(args) -> int:
     else:
         print(f"profile '{profile}': {why}")
         print(headline(s))
+        print(verdict(s))
         print(f"report: {args.out} ({', '.join(sorted(os.path.basename(f) for f in files.values()))})")
     return 0
 

@@ -254,6 +254,29 @@ def load_robustness(path: str | os.PathLike | None = None) -> Robustness:
     return Robustness(c, goal, ep, check, mode, levels, cfg.latency_frames, source=str(path))
 
 
+def verdict(summary: dict, robustness: "Robustness | None" = None) -> str:
+    """One line for a walk's summary (walk.walk_metrics): whether this one run meets config/robustness.yaml's
+    constraints on its own twin (reach, swing-foot clearance in every step, forward without a fall), naming each
+    that fails with its value. One twin only: `watschel-sim robustness` plays the set."""
+    c = (robustness or load_robustness()).constraints
+    reach = (summary.get("keyframe_reach") or {}).get("min")
+    lift = (summary.get("foot_clearance_m") or {}).get("min_m")
+    checks = [
+        (f"reach >= {c.reach_min * 100:.0f} %", reach is not None and reach >= c.reach_min,
+         "-" if reach is None else f"{reach * 100:.0f} %"),
+        (f"swing-foot clearance >= {c.clearance_min_m * 1000:g} mm in every step",
+         lift is not None and lift >= c.clearance_min_m, "-" if lift is None else f"{lift * 1000:.2f} mm"),
+        ("forward without a fall", not summary["fell"] and summary["distance_m"] > 0,
+         f"{summary['distance_m'] * 1000:.1f} mm, fell: {'yes' if summary['fell'] else 'no'}"),
+    ]
+    failed = [f"{name}: no ({value})" for name, ok, value in checks if not ok]
+    if not failed:
+        return (f"meets the constraints of config/{ROBUSTNESS_FILE} on this twin (every twin of the set: "
+                "`watschel-sim robustness`)")
+    return (f"does NOT meet the constraints of config/{ROBUSTNESS_FILE}: " + "; ".join(failed)
+            + ": the twin moves, but not as the robot is shown to (docs/walk.md)")
+
+
 # ---------------------------------------------------------------------- which profile a servo speed plays
 def pick_profile(gait, profile: str | None, servo_speed_deg_s: float | None, default: str = "sim") -> tuple[str, str]:
     """(profile, why) for `walk`: the given --profile; else with a servo speed S the gait's speed_<S>, or the
