@@ -200,3 +200,75 @@ profiles:
       candidates_evaluated: 160
       twin_outcomes: {nominal: {distance_m: 0.00325, fell: false, reach_min: 0.807, clearance_min_m: 0.0}, friction x0.7: {distance_m: 0.00435, fell: false, reach_min: 0.823, clearance_min_m: 0.0}, friction x1.3: {distance_m: 0.00225, fell: false, reach_min: 0.796, clearance_min_m: 0.0}, mass x0.9: {distance_m: 0.00326, fell: false, reach_min: 0.811, clearance_min_m: 0.0}, mass x1.1: {distance_m: 0.00311, fell: false, reach_min: 0.806, clearance_min_m: 0.0}, servo_speed x0.8: {distance_m: 0.00376, fell: false, reach_min: 0.8, clearance_min_m: 0.0}, servo_speed x1.2: {distance_m: 0.00326, fell: false, reach_min: 0.812, clearance_min_m: 0.0}, latency 1 frames: {distance_m: 0.00343, fell: false, reach_min: 0.807, clearance_min_m: 0.0}, latency 2 frames: {distance_m: 0.00361, fell: false, reach_min: 0.807, clearance_min_m: 0.0}}
       trade_off: {candidates: 160, feasible: 0, reaching_on_every_twin: 29, lifting_on_every_twin: 0, best_clearance_when_reaching: {reach_min: 0.801, clearance_min_m: -0.00001, durations: {ready: 0.574, lean_right_first: 0.307, swing_left_first: 0.243, lean_left: 0.406, swing_right: 0.245, lean_right: 0.408, swing_left: 0.261}}, best_reach_when_lifting: null}
+  speed_400_kp10:
+    note: "for a STIFF servo only (kp 10 N m/rad, kv 0.09: the top of twin.yaml's plausible range, not measured) at 400 deg/s: meets every constraint on the 9 twins with that servo; with the twin's nominal kp 3 it does not (docs/walk.md \"The waddle gait\")"
+    durations:
+      stand_up: 0.3
+      ready: 0.394
+      lean_right_first: 0.098
+      swing_left_first: 0.136
+      lean_left: 0.131
+      swing_right: 0.694
+      lean_right: 0.121
+      swing_left: 0.653
+      stand_down: 0.3
+    tuning:
+      method: constrained cross-entropy, seed 1, 16 generations x 20 candidates, elite 5, bounds [0.04, 2] s, rounded to 1 ms
+      servo_speed_deg_s: 400.0
+      foot: default
+      generation_0_seeds: profiles speed_400, real where present (clipped into the box), reach seeds x[1.0, 1.3, 1.7], then log-uniform samples
+      constraints: {min_segment_frames: 2, min_segment_s: 0.04, reach_min: 0.8, clearance_min_m: 0.002, distance: '> 0 m on every twin, no fall'}
+      episode_s: 5.0
+      twins: [nominal, friction x0.7, friction x1.3, mass x0.9, mass x1.1, servo_speed x0.8, servo_speed x1.2, latency 1 frames, latency 2 frames]
+      rank: feasible first by worst-case distance, then infeasible by summed normalised violation
+      feasible: true
+      violation: 0.0
+      score_m: 0.03988
+      nominal_distance_m: 0.04654
+      nominal_speed_m_s: 0.00931
+      reach_min: 0.803
+      clearance_min_m: 0.00217
+      check_s: 30.0
+      check_distance_m: 0.26834
+      check_min_distance_m: 0.24344
+      candidates_evaluated: 320
+      twin_outcomes: {nominal: {distance_m: 0.04654, fell: false, reach_min: 0.81, clearance_min_m: 0.00236}, friction x0.7: {distance_m: 0.05004, fell: false, reach_min: 0.81, clearance_min_m: 0.00243}, friction x1.3: {distance_m: 0.04565, fell: false, reach_min: 0.81, clearance_min_m: 0.00231}, mass x0.9: {distance_m: 0.03988, fell: false, reach_min: 0.81, clearance_min_m: 0.00253}, mass x1.1: {distance_m: 0.04681, fell: false, reach_min: 0.811, clearance_min_m: 0.00221}, servo_speed x0.8: {distance_m: 0.0414, fell: false, reach_min: 0.803, clearance_min_m: 0.00217}, servo_speed x1.2: {distance_m: 0.04398, fell: false, reach_min: 0.815, clearance_min_m: 0.0025}, latency 1 frames: {distance_m: 0.04625, fell: false, reach_min: 0.81, clearance_min_m: 0.00236}, latency 2 frames: {distance_m: 0.04604, fell: false, reach_min: 0.81, clearance_min_m: 0.00236}}
+      trade_off: {candidates: 320, feasible: 4, reaching_on_every_twin: 34, lifting_on_every_twin: 125, best_clearance_when_reaching: {reach_min: 0.8, clearance_min_m: 0.00223, durations: {ready: 0.394, lean_right_first: 0.098, swing_left_first: 0.116, lean_left: 0.121, swing_right: 0.654, lean_right: 0.113, swing_left: 0.593}}, best_reach_when_lifting: {reach_min: 0.803, clearance_min_m: 0.00217, durations: {ready: 0.394, lean_right_first: 0.098, swing_left_first: 0.136, lean_left: 0.131, swing_right: 0.694, lean_right: 0.121, swing_left: 0.653}}}
+      servo: {kp_n_m_per_rad: 10.0, kv_n_m_s_per_rad: 0.09, source: 'a servo_identified.yaml written by hand (what-if, not identified on a servo)'}
+      rerun: "cp -r config /tmp/cfg_stiff && printf 'servo: {kp: 10.0, kv: 0.09}\\n' > /tmp/cfg_stiff/servo_identified.yaml && WATSCHEL_CONFIG_DIR=/tmp/cfg_stiff watschel-sim tune --gait /tmp/cfg_stiff/gaits/waddle.yaml --profile speed_400 --servo-speed 400 --generations 16 --population 20 --elite 5 --seed 1 --workers 2 --local 0.1 --write-profile long_400 (after the 8-generation seed-0 search from speed_400, docs/walk.md)"
+  speed_600_kp10:
+    note: "for a STIFF servo only (kp 10 N m/rad, kv 0.09: the top of twin.yaml's plausible range, not measured) at 600 deg/s: meets every constraint on the 9 twins with that servo; with the twin's nominal kp 3 it does not (docs/walk.md \"The waddle gait\")"
+    durations:
+      stand_up: 0.3
+      ready: 0.359
+      lean_right_first: 0.1
+      swing_left_first: 0.111
+      lean_left: 0.128
+      swing_right: 0.82
+      lean_right: 0.133
+      swing_left: 0.564
+      stand_down: 0.3
+    tuning:
+      method: constrained cross-entropy, seed 1, 16 generations x 20 candidates, elite 5, bounds [0.04, 2] s, rounded to 1 ms
+      servo_speed_deg_s: 600.0
+      foot: default
+      generation_0_seeds: profiles speed_600, real where present (clipped into the box), reach seeds x[1.0, 1.3, 1.7], then log-uniform samples
+      constraints: {min_segment_frames: 2, min_segment_s: 0.04, reach_min: 0.8, clearance_min_m: 0.002, distance: '> 0 m on every twin, no fall'}
+      episode_s: 5.0
+      twins: [nominal, friction x0.7, friction x1.3, mass x0.9, mass x1.1, servo_speed x0.8, servo_speed x1.2, latency 1 frames, latency 2 frames]
+      rank: feasible first by worst-case distance, then infeasible by summed normalised violation
+      feasible: true
+      violation: 0.0
+      score_m: 0.04229
+      nominal_distance_m: 0.04673
+      nominal_speed_m_s: 0.00935
+      reach_min: 0.806
+      clearance_min_m: 0.00331
+      check_s: 30.0
+      check_distance_m: 0.18546
+      check_min_distance_m: 0.16802
+      candidates_evaluated: 320
+      twin_outcomes: {nominal: {distance_m: 0.04673, fell: false, reach_min: 0.807, clearance_min_m: 0.00374}, friction x0.7: {distance_m: 0.04846, fell: false, reach_min: 0.807, clearance_min_m: 0.00392}, friction x1.3: {distance_m: 0.04593, fell: false, reach_min: 0.807, clearance_min_m: 0.00363}, mass x0.9: {distance_m: 0.04229, fell: false, reach_min: 0.806, clearance_min_m: 0.00401}, mass x1.1: {distance_m: 0.04896, fell: false, reach_min: 0.808, clearance_min_m: 0.00331}, servo_speed x0.8: {distance_m: 0.0479, fell: false, reach_min: 0.806, clearance_min_m: 0.0037}, servo_speed x1.2: {distance_m: 0.04671, fell: false, reach_min: 0.808, clearance_min_m: 0.00389}, latency 1 frames: {distance_m: 0.04667, fell: false, reach_min: 0.807, clearance_min_m: 0.00374}, latency 2 frames: {distance_m: 0.04659, fell: false, reach_min: 0.807, clearance_min_m: 0.00374}}
+      trade_off: {candidates: 320, feasible: 31, reaching_on_every_twin: 76, lifting_on_every_twin: 100, best_clearance_when_reaching: {reach_min: 0.801, clearance_min_m: 0.00374, durations: {ready: 0.321, lean_right_first: 0.097, swing_left_first: 0.13, lean_left: 0.131, swing_right: 0.73, lean_right: 0.136, swing_left: 0.568}}, best_reach_when_lifting: {reach_min: 0.82, clearance_min_m: 0.00205, durations: {ready: 0.313, lean_right_first: 0.1, swing_left_first: 0.124, lean_left: 0.135, swing_right: 0.782, lean_right: 0.142, swing_left: 0.514}}}
+      servo: {kp_n_m_per_rad: 10.0, kv_n_m_s_per_rad: 0.09, source: 'a servo_identified.yaml written by hand (what-if, not identified on a servo)'}
+      rerun: "cp -r config /tmp/cfg_stiff && printf 'servo: {kp: 10.0, kv: 0.09}\\n' > /tmp/cfg_stiff/servo_identified.yaml && WATSCHEL_CONFIG_DIR=/tmp/cfg_stiff watschel-sim tune --gait /tmp/cfg_stiff/gaits/waddle.yaml --profile speed_600 --servo-speed 600 --generations 16 --population 20 --elite 5 --seed 1 --workers 2 --local 0.1 --write-profile long_600 (after the 8-generation seed-0 search from speed_600, docs/walk.md)"
