@@ -51,29 +51,12 @@ def test_with_a_stiff_servo_the_kp10_profile_meets_every_constraint_and_the_goal
     """speed_600_kp10 (tuned on the 9 twins with kp 10 N m/rad, kv 0.09: a what-if servo, docs/walk.md) played on
     the nominal twin with that servo: reach >= 0.8 of every move, the swing foot >= 2 mm up in every step, 3.5 cm in
     5 s, no fall (measured 0.81, 3.74 mm, 46.7 mm); with the twin's own kp 3 the same timing misses the reach."""
-    from watschel_sim.walk import (
-        Perturbation,
-        WalkResult,
-        cycle_start_times,
-        foot_clearance,
-        keyframe_reach,
-        perturbed_twin,
-        play_gait,
-        standing_height,
-        sweep_servo,
-    )
+    from watschel_sim.walk import foot_clearance, keyframe_reach, sweep_servo, walk
 
-    g = load_gait(WADDLE)
     out = {}
     for kp, kv in ((10.0, 0.09), (3.0, 0.05)):
-        twin = perturbed_twin(None, Perturbation(), servo=sweep_servo(600).replace(kp=kp, kv=kv))
-        poses = g.joint_poses(twin.geometry)
-        run, names, kt = play_gait(twin, g, "speed_600_kp10", duration=5.0, poses=poses)
-        res = WalkResult(run=run, gait=g, profile="speed_600_kp10", foot=twin.foot, names=names, key_times=kt,
-                         cycle_starts=cycle_start_times(g, "speed_600_kp10", names),
-                         standing_com_z=standing_height(run, float(kt[0])), perturbation=Perturbation(),
-                         key_angles=np.array([poses[n] for n in names]))
-        out[kp] = (run, keyframe_reach(res)["min"], foot_clearance(res)["min_m"])
+        res = walk(WADDLE, "speed_600_kp10", duration=5.0, compare=False, servo=sweep_servo(600).replace(kp=kp, kv=kv))
+        out[kp] = (res.run, keyframe_reach(res)["min"], foot_clearance(res)["min_m"])
     run, reach, lift = out[10.0]
     assert not run.fell and reach >= C.reach_min and lift >= C.clearance_min_m, (reach, lift)
     assert run.gcom[-1, 0] - run.gcom[0, 0] >= load_robustness().goal_distance_m
