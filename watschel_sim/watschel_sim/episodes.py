@@ -162,11 +162,16 @@ class Constraints:
                 "clearance": short(out["clearance_min_m"], self.clearance_min_m),
                 "distance": max(0.0, -out["distance_m"]) / DISTANCE_SCALE_M}
 
+    def checks(self, out: dict) -> dict:
+        """Per constraint, whether one twin's outcome meets it (None measured fails): reach, clearance, forward
+        without a fall."""
+        return {"reach": out["reach_min"] is not None and out["reach_min"] >= self.reach_min,
+                "clearance": out["clearance_min_m"] is not None and out["clearance_min_m"] >= self.clearance_min_m,
+                "forward": not out["fell"] and out["distance_m"] > 0}
+
     def met(self, out: dict) -> bool:
         """Every constraint met by one twin's outcome."""
-        return (not out["fell"] and out["reach_min"] is not None and out["reach_min"] >= self.reach_min
-                and out["clearance_min_m"] is not None and out["clearance_min_m"] >= self.clearance_min_m
-                and out["distance_m"] > 0)
+        return all(self.checks(out).values())
 
     def violation(self, outcomes) -> float:
         """The sum over twins of every constraint's normalised violation (parts)."""
@@ -256,20 +261,19 @@ def load_robustness(path: str | os.PathLike | None = None) -> Robustness:
 
 def verdict(summary: dict, robustness: "Robustness | None" = None) -> str:
     """One line for a walk's summary (walk.walk_metrics): whether this one run meets config/robustness.yaml's
-    constraints on its own twin (reach, swing-foot clearance in every step, forward without a fall), naming each
-    that fails with its value. One twin only: `watschel-sim robustness` plays the set."""
+    constraints on its own twin (Constraints.checks: reach, swing-foot clearance in every step, forward without a
+    fall), naming each that fails with its value. One twin only: `watschel-sim robustness` plays the set."""
     c = (robustness or load_robustness()).constraints
     reach = (summary.get("keyframe_reach") or {}).get("min")
     lift = (summary.get("foot_clearance_m") or {}).get("min_m")
-    checks = [
-        (f"reach >= {c.reach_min * 100:.0f} %", reach is not None and reach >= c.reach_min,
-         "-" if reach is None else f"{reach * 100:.0f} %"),
-        (f"swing-foot clearance >= {c.clearance_min_m * 1000:g} mm in every step",
-         lift is not None and lift >= c.clearance_min_m, "-" if lift is None else f"{lift * 1000:.2f} mm"),
-        ("forward without a fall", not summary["fell"] and summary["distance_m"] > 0,
-         f"{summary['distance_m'] * 1000:.1f} mm, fell: {'yes' if summary['fell'] else 'no'}"),
-    ]
-    failed = [f"{name}: no ({value})" for name, ok, value in checks if not ok]
+    ok = c.checks({"reach_min": reach, "clearance_min_m": lift, "fell": summary["fell"],
+                   "distance_m": summary["distance_m"]})
+    said = {"reach": (f"reach >= {c.reach_min * 100:.0f} %", "-" if reach is None else f"{reach * 100:.0f} %"),
+            "clearance": (f"swing-foot clearance >= {c.clearance_min_m * 1000:g} mm in every step",
+                          "-" if lift is None else f"{lift * 1000:.2f} mm"),
+            "forward": ("forward without a fall",
+                        f"{summary['distance_m'] * 1000:.1f} mm, fell: {'yes' if summary['fell'] else 'no'}")}
+    failed = [f"{said[k][0]}: no ({said[k][1]})" for k, met in ok.items() if not met]
     if not failed:
         return (f"meets the constraints of config/{ROBUSTNESS_FILE} on this twin (every twin of the set: "
                 "`watschel-sim robustness`)")

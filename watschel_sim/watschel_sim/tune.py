@@ -605,6 +605,8 @@ def reach_seeds(space: SearchSpace, speed_rad_s: float, margins=REACH_SEED_MARGI
     """Candidates whose every segment lasts `margin` x its largest joint travel / speed_rad_s (the travel from
     each keyframe that precedes it in the playback order), clipped into the box; with amplitudes, the keyframes
     unchanged (none when that is outside the amplitude box)."""
+    if space.amplitudes and not space.unchanged_in_box():
+        return []   # the seeds time the unchanged keyframes
     g = space.gait
     poses = g.joint_poses()
     order = list(g.start) + list(g.cycle) * 2
@@ -612,8 +614,6 @@ def reach_seeds(space: SearchSpace, speed_rad_s: float, margins=REACH_SEED_MARGI
     for a, b in zip(order[:-1], order[1:]):
         if b in travel:
             travel[b] = max(travel[b], float(np.max(np.abs(poses[b] - poses[a]))))
-    if space.amplitudes and not space.unchanged_in_box():
-        return []   # the seeds time the unchanged keyframes
     amps = list(NO_CHANGE) if space.amplitudes else []
     return [space.clip([m * travel[k] / speed_rad_s for k in space.keys] + amps) for m in margins]
 
@@ -821,6 +821,17 @@ def tuned_gait_header(result: TuneResult, name: str) -> str:
         raise ValueError("tune: the result has no amplitudes (run the search with amplitudes=True)")
     src = load_gait(result.gait_file)
     am, s, sc = result.amplitudes, result.settings, result.score
+    if s.constrained:
+        score_line = (f"Constrained search for a {s.servo_speed:g} deg/s servo on the {len(result.perturbations)} twins "
+                      "of config/robustness.yaml: "
+                      + ("meets every constraint" if result.feasible else f"INFEASIBLE, violation {sc.violation:.3f}")
+                      + f"; worst reach {_text(sc.reach_min, 1, '.2f')}, worst clearance "
+                      f"{_text(sc.clearance_min_m, 1000, '.2f')} mm; nominal {sc.nominal_m * 1000:.1f} mm in "
+                      f"{s.episode_s:g} s.")
+    else:
+        score_line = (f"Score (worst {s.episode_s:g} s distance over {len(result.perturbations)} twins, nominal and "
+                      f"friction/mass/servo speed x{1 - s.spread:g}/x{1 + s.spread:g}): {sc.score_m * 1000:.1f} mm; "
+                      f"nominal {sc.nominal_m * 1000:.1f} mm in {s.episode_s:g} s = {result.speed_m_s * 100:.2f} cm/s.")
     return "\n".join([
         f"{name}: derived from {Path(result.gait_file).name} by `watschel-sim tune --amplitudes"
         + (f" --servo-speed {s.servo_speed:g}" if s.constrained else "") + "` (docs/walk.md).",
@@ -834,15 +845,7 @@ def tuned_gait_header(result: TuneResult, name: str) -> str:
         f"step_scale {list(s.step_scale)}, hip_z_offset {list(s.hip_z_offset)} m, generation 0 "
         + (f"around profile '{s.base_profile}' (log-std {s.local:g})" if s.local > 0 else "log-uniform")
         + f", foot {s.foot or 'default'}.",
-        (f"Score (worst {s.episode_s:g} s distance over {len(result.perturbations)} twins, nominal and friction/mass/"
-         f"servo speed x{1 - s.spread:g}/x{1 + s.spread:g}): {sc.score_m * 1000:.1f} mm; nominal "
-         f"{sc.nominal_m * 1000:.1f} mm in {s.episode_s:g} s = {result.speed_m_s * 100:.2f} cm/s." if not s.constrained else
-         f"Constrained search for a {s.servo_speed:g} deg/s servo on the {len(result.perturbations)} twins of "
-         f"config/robustness.yaml: " + ("meets every constraint" if result.feasible else
-                                         f"INFEASIBLE, violation {sc.violation:.3f}")
-         + f"; worst reach {_text(sc.reach_min, 1, '.2f')}, worst clearance {_text(sc.clearance_min_m, 1000, '.2f')} mm; "
-         "nominal "
-         f"{sc.nominal_m * 1000:.1f} mm in {s.episode_s:g} s.")])
+        score_line])
 
 
 def write_tuned_gait(path, result: TuneResult, profile: str = "sim") -> Path:
