@@ -586,7 +586,7 @@ def add_sweep_speed(sub) -> None:
 # ---------------------------------------------------------------------- robustness
 ROBUSTNESS_COLUMNS = ("perturbation", "distance_m", "fell", "fall_time_s", "reach_min", "reach_worst_keyframe",
                       "clearance_min_m", "clearance_worst_step", "single_support_fraction", "check_distance_m",
-                      "check_fell")
+                      "check_fell", "check_reach_min", "check_clearance_min_m", "check_met")
 
 
 def cmd_robustness(args) -> int:
@@ -623,10 +623,12 @@ def cmd_robustness(args) -> int:
             make_executor(workers, args.ray, in_process=workers == 1 and args.ray is None) as ex:
         outs = ex.map(run_episode, tasks, on_result=lambda i, r: bar.update(1))
     rows = outs[:len(twins)]
-    for r, c in zip(rows, outs[len(twins):]):
-        r.update(check_distance_m=c["distance_m"], check_fell=c["fell"])
     c = rob.constraints
+    for r, o in zip(rows, outs[len(twins):]):
+        r.update(check_distance_m=o["distance_m"], check_fell=o["fell"], check_reach_min=o["reach_min"],
+                 check_clearance_min_m=o["clearance_min_m"], check_met=c.met(o))
     feasible = not short and c.feasible(rows)
+    holds = feasible and all(r["check_met"] for r in rows) if check > 0 else None
     speed = "the twin's servo" if args.servo_speed is None else f"{args.servo_speed:g} deg/s nominal"
     out = Path(args.out)
     with open(out / "robustness.csv", "w", newline="") as f:
@@ -641,18 +643,19 @@ def cmd_robustness(args) -> int:
     doc = {"gait": gait.name, "profile": profile, "profile_choice": {"profile": profile, "reason": why},
            "servo_speed_deg_s": args.servo_speed, "twins": "corners" if args.corners else rob.mode,
            "duration_s": duration, "check_s": check, "constraints": c.as_dict(), "short_segments": short,
-           "feasible": feasible, "violation": c.violation(rows) + len(short), "rows": rows,
+           "feasible": feasible, "holds_over_check": holds, "violation": c.violation(rows) + len(short), "rows": rows,
            "csv": str(out / "robustness.csv"), "png": png}
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
     print(f"gait '{gait.name}' profile '{profile}' ({why}), servo {speed}, {len(rows)} twins "
-          f"({doc['twins']}), {duration:g} s" + (f", then {check:g} s for falls" if check > 0 else ""))
+          f"({doc['twins']}), {duration:g} s" + (f", then {check:g} s" if check > 0 else ""))
     if short:
         print(f"segments shorter than {c.min_segment_frames} frames ({c.min_segment_s:g} s): {', '.join(short)}")
     print(f"| twin | distance ({duration:g} s) | fell | reach min | clearance min | single support |"
-          + (f" distance ({check:g} s) | fell ({check:g} s) |" if check > 0 else ""))
-    print("| --- | --- | --- | --- | --- | --- |" + (" --- | --- |" if check > 0 else ""))
+          + (f" distance ({check:g} s) | fell ({check:g} s) | reach min ({check:g} s) | clearance min ({check:g} s) |"
+             if check > 0 else ""))
+    print("| --- | --- | --- | --- | --- | --- |" + (" --- | --- | --- | --- |" if check > 0 else ""))
     for r in rows:
         reach, lift = r["reach_min"], r["clearance_min_m"]
         line = (f"| {r['perturbation']} | {r['distance_m'] * 1000:.1f} mm | {'yes' if r['fell'] else 'no'} | "
@@ -660,11 +663,15 @@ def cmd_robustness(args) -> int:
                 f"{'-' if lift is None else f'{lift * 1000:.2f} mm'} ({r['clearance_worst_step']}) | "
                 f"{r['single_support_fraction'] * 100:.0f} % |")
         if check > 0:
-            line += f" {r['check_distance_m'] * 1000:.1f} mm | {'yes' if r['check_fell'] else 'no'} |"
+            cr, cl = r["check_reach_min"], r["check_clearance_min_m"]
+            line += (f" {r['check_distance_m'] * 1000:.1f} mm | {'yes' if r['check_fell'] else 'no'} | "
+                     f"{'-' if cr is None else f'{cr:.2f}'} | {'-' if cl is None else f'{cl * 1000:.2f} mm'} |")
         print(line)
+    over = "" if holds is None else (f"; over the {check:g} s check: " + ("holds on every twin" if holds else
+                                     "does NOT hold on every twin"))
     print(("meets every constraint" if feasible else "does NOT meet every constraint")
           + f" (reach >= {c.reach_min:g}, clearance >= {c.clearance_min_m * 1000:g} mm, forward, no fall; "
-            f"violation {doc['violation']:.3f}); wrote {out / 'robustness.csv'}, {png}")
+            f"violation {doc['violation']:.3f}){over}; wrote {out / 'robustness.csv'}, {png}")
     return 0
 
 

@@ -17,7 +17,9 @@ With `servo_speed` S (deg/s; `watschel-sim tune --servo-speed S`) the search is 
 item 5, watschel_sim.episodes): the twins are config/robustness.yaml's set around nominal speed S, every
 segment lasts at least its min_segment_frames servo frames (the lower bound of the box), and a candidate is
 feasible only if on every twin it does not fall, reaches reach_min of every commanded segment, lifts the
-swing foot clearance_min_m in every step and walks forward. Ranking: feasible candidates first, by their
+swing foot clearance_min_m in every step and walks forward; the long check then asks the same of the whole
+check_s walk on every twin (past the 5 s, and past the re-PLAY where a long walk's keyframes fill more than one
+sequence: a gait that drops into a smaller rocking there does not pass). Ranking: feasible candidates first, by their
 worst-case distance; then infeasible ones by their summed normalised violation (Constraints.violation),
 smallest first, so the search moves toward feasibility. Generation 0 also holds "reach seeds": each segment
 as long as its largest joint travel takes at the slowest servo of the set, x REACH_SEED_MARGINS. The result
@@ -279,6 +281,8 @@ class Score:
     distances_m: list            # per twin, in the order of the twins
     check_distance_m: float | None = None      # the long check, nominal twin
     check_min_distance_m: float | None = None  # the long check, worst twin
+    check_reach_min: float | None = None       # constrained long check: worst twin's reach over check_s
+    check_clearance_min_m: float | None = None  # and its worst step's clearance
     feasible: bool = True        # unconstrained: always
     violation: float = 0.0       # episodes.Constraints.violation, summed over twins
     reach_min: float | None = None        # worst over twins
@@ -507,11 +511,16 @@ class ConstrainedEvaluator:
 @dataclass(frozen=True)
 class Check:
     candidate: list
-    walked: bool                 # no twin fell and every twin walked forward over check_s
-    distances_m: list
+    walked: bool                 # no twin fell and every twin walked forward over check_s (constrained: and met
+    distances_m: list            # every constraint over the whole check_s, Constraints.met)
+    reach_min: float | None = None        # constrained: the worst twin's, over check_s
+    clearance_min_m: float | None = None
 
     def as_dict(self) -> dict:
-        return {"candidate": self.candidate, "walked_30s": self.walked, "check_distances_m": self.distances_m}
+        d = {"candidate": self.candidate, "walked_30s": self.walked, "check_distances_m": self.distances_m}
+        if self.reach_min is not None or self.clearance_min_m is not None:
+            d.update(check_reach_min=self.reach_min, check_clearance_min_m=self.clearance_min_m)
+        return d
 
 
 @dataclass(frozen=True)
@@ -579,9 +588,16 @@ def _scores(ev: Evaluator, space: SearchSpace, cands, seconds: float, constraint
             for r in ev.run([(space.durations(c), space.joint_poses(c)) for c in cands], seconds)]
 
 
-def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float):
-    """The best candidate that walks `check_s` s on every twin (no fall, forward): (candidate, Score, checks).
-    Only feasible candidates (the unconstrained search: all) that do not fall in the short episode are tried."""
+def _worst(outs, key):
+    vals = [o[key] for o in outs if o.get(key) is not None]
+    return min(vals) if len(vals) == len(outs) else None
+
+
+def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float, constraints=None):
+    """The best candidate that walks `check_s` s on every twin (no fall, forward; with `constraints`, also every
+    constraint met over the whole check: a gait whose steps stop lifting after a while, or after the re-PLAY of
+    a long walk's next sequence, does not pass): (candidate, Score, checks). Only feasible candidates (the
+    unconstrained search: all) that do not fall in the short episode are tried."""
     checks = []
     for cand, sc in ranked[:CHECKED]:
         if sc.fell or not sc.feasible:
@@ -593,10 +609,15 @@ def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float):
             d = [float(o["distance_m"]) for o in r]
             # no twin may fall, nor walk backwards over the check (slow drifts show only after 5 s)
             ok = not any(bool(o["fell"]) for o in r) and min(d) > 0
-            checks.append(Check(list(cand), ok, d))
+            if constraints is not None:
+                ok = ok and all(constraints.met(o) for o in r)
+                checks.append(Check(list(cand), ok, d, _worst(r, "reach_min"), _worst(r, "clearance_min_m")))
+            else:
+                checks.append(Check(list(cand), ok, d))
             if not ok:
                 continue
-            sc = replace(sc, check_distance_m=d[0], check_min_distance_m=min(d))
+            sc = replace(sc, check_distance_m=d[0], check_min_distance_m=min(d), check_reach_min=checks[-1].reach_min,
+                         check_clearance_min_m=checks[-1].clearance_min_m)
         return cand, sc, checks
     return None, None, checks
 
@@ -704,7 +725,7 @@ def tune(settings: TuneSettings, progress: bool = True, ray_address: str | None 
         if s.check_s > 0:
             bar.total += len(perts) * min(len(ranked), CHECKED)
             bar.refresh()
-        best, score, checks = _check_best(ev, space, ranked, s.check_s)
+        best, score, checks = _check_best(ev, space, ranked, s.check_s, constraints)
     if best is None and constraints is not None:   # nothing feasible walks: the least-violating one, marked
         best, score = ranked[0]
     if best is None:
@@ -740,6 +761,8 @@ def constrained_record(result: TuneResult) -> dict:
          "reach_min": _r(sc.reach_min, 3), "clearance_min_m": _r(sc.clearance_min_m), "check_s": s.check_s}
     if sc.check_distance_m is not None:
         t.update(check_distance_m=_r(sc.check_distance_m), check_min_distance_m=_r(sc.check_min_distance_m))
+        if sc.check_reach_min is not None:
+            t.update(check_reach_min=_r(sc.check_reach_min, 3), check_clearance_min_m=_r(sc.check_clearance_min_m))
     elif result.checked:
         t["check_failed"] = [c.as_dict() for c in result.checked]
     t["candidates_evaluated"] = result.evaluated
