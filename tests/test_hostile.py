@@ -172,6 +172,7 @@ def case(name, prefix, option, bad, suffix=(), equals=True):
 
 
 IK = ["--hip-z", "0.08", "--alpha", "0", "--stepp-diff", "0", "0"]
+SENS = ["sensitivity", "--quiet", "--gait", "waddle", "--servo-speed", "400", "--out", "out"]
 CLI_CASES = [
     case("watschel-ik", IK[2:], "--hip-z", POSITIVE + ["0.2"]),
     case("watschel-ik", IK[:2] + IK[4:], "--alpha", FINITE_ONLY + HUGE + ["2", "-1.6"]),
@@ -215,6 +216,18 @@ CLI_CASES = [
     case("watschel-sim", ["throw", "--quiet", "--out", "out"], "--factors", LIST_BAD + ["11", "1,1"]),
     case("watschel-sim", ["throw", "--quiet", "--out", "out"], "--variants", ["", " ", "hop", "pure,pure", "PURE"]),
     case("watschel-sim", ["throw", "--quiet"], "--out", ["/proc/x", "/dev/null/x"]),
+    case("watschel-sim", SENS, "--kp", LIST_BAD + ["11", "0.5"]),
+    case("watschel-sim", SENS, "--kv", LIST_BAD + ["0.2"]),
+    case("watschel-sim", SENS, "--torque", LIST_BAD + ["0.3"]),
+    case("watschel-sim", SENS, "--deadband", FINITE_ONLY + HUGE + ["-1", "11", "5,-1"]),
+    case("watschel-sim", SENS, "--feet", ["", " ", "nope", "tpu_mat,nope", ","]),
+    case("watschel-sim", SENS, "--shift-ms", FINITE_ONLY + HUGE + ["2000", "-1001"]),
+    case("watschel-sim", SENS, "--duration", POSITIVE),
+    case("watschel-sim", SENS, "--workers", COUNT + HUGE_INT),
+    case("watschel-sim", ["sensitivity", "--quiet", "--gait", "waddle", "--servo-speed", "400"], "--out",
+         ["/proc/x", "/dev/null/x"]),
+    case("watschel-sim", ["sensitivity", "--quiet", "--gait", "waddle", "--out", "out"], "--servo-speed",
+         POSITIVE + ["49.9", "600.1"]),
     case("watschel-sim", ["sweep-speed", "--quiet", "--out", "out"], "--workers", COUNT + HUGE_INT),
     case("watschel-sim", ["sweep-speed", "--quiet"], "--out", ["/proc/x", "/dev/null/x"]),
     case("watschel-sim", ["sweep-speed", "--quiet", "--out", "out"], "--ray", RAY_ADDRESSES),

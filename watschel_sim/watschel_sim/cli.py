@@ -12,6 +12,8 @@
     watschel-sim sweep [--feet A,B] [--servo-speeds 50,100] [--timing-scale 0.8,1] [--friction 1] | --grid F.yaml
     watschel-sim throw [--speeds 50,100] [--alphas 0.1,0.2] [--factors 1,1.6] [--variants pure,drag,from_stand]
                        [--foot F] [--out DIR] [--json] [--quiet]   (the lean-throw map, watschel_sim.throw)
+    watschel-sim sensitivity [--gait waddle] [--profile P | --servo-speed S] [--kp 2,4] [--kv ..] [--deadband ..]
+                       [--torque ..] [--feet A,B] [--shift-ms -5,5] [--out DIR] [--json]   (watschel_sim.sensitivity)
 tune, feet, sweep-speed and sweep take `--ray [HOST:PORT]`: their episodes run as Ray tasks on that cluster,
 or on a local Ray instance without an address (watschel_sim.executor, docs/sweeps.md).
     watschel-sim identify STEP.csv [--dry-run] [--json]   (watschel_sim.identify.main)
@@ -883,6 +885,127 @@ def add_throw(sub) -> None:
     p.set_defaults(func=cmd_throw)
 
 
+# ---------------------------------------------------------------------- sensitivity
+def cmd_sensitivity(args) -> int:
+    from tqdm import tqdm
+
+    from watschel_core.files import write_table
+
+    from .description import load_feet
+    from .episodes import load_robustness
+    from .executor import make_executor
+    from .model import load_servo
+    from .plots import fig_sensitivity
+    from .sensitivity import (
+        COLUMNS,
+        DEADBANDS_US,
+        MAX_CHANGES,
+        SERVO_FACTORS,
+        SHIFTS_S,
+        TORQUE_FACTORS,
+        foot_changes,
+        run_changes,
+        servo_changes,
+        summarize,
+        timing_changes,
+    )
+    from .tune import MAX_WORKERS
+    from .walk import MAX_EPISODE_S, sweep_servo
+
+    gait = _gait(args)
+    servo = load_servo() if args.servo_speed is None else sweep_servo(args.servo_speed, "argument --servo-speed:")
+    speed = math.degrees(servo.speed)
+    profile, why = _pick(gait, args)
+    duration = bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
+    bounded(args.workers, "--workers", low=0, high=MAX_WORKERS, integer=True)
+    feet = load_feet()
+    nominal_foot = args.foot or feet.default
+    for opt, names in (("--foot", [nominal_foot]), ("--feet", args.feet or [])):
+        for f in names:
+            try:
+                feet[f]
+            except ValueError as e:
+                raise bad(opt, e) from None
+    values = {"kp": args.kp if args.kp is not None else [round(servo.kp * f, 4) for f in SERVO_FACTORS["kp"]],
+              "kv": args.kv if args.kv is not None else [round(servo.kv * f, 4) for f in SERVO_FACTORS["kv"]],
+              "deadband": args.deadband if args.deadband is not None else list(DEADBANDS_US),
+              "torque": args.torque if args.torque is not None else [round(servo.torque * f, 4) for f in TORQUE_FACTORS]}
+    changes = []
+    for k, v in values.items():
+        try:
+            changes += servo_changes(servo, **{k: v})
+        except ValueError as e:
+            raise bad(f"--{k}", e) from None
+    changes += foot_changes(args.feet if args.feet is not None else list(feet.designs), nominal_foot)
+    shifts = [v / 1000.0 for v in args.shift_ms] if args.shift_ms is not None else list(SHIFTS_S)
+    changes += timing_changes(gait, profile, shifts)
+    if len(changes) + 1 > MAX_CHANGES:
+        raise bad("--shift-ms", f"{len(changes) + 1} episodes: at most {MAX_CHANGES} per call")
+    writable_dir(args.out, "--out")
+    workers = min(len(changes) + 1, args.workers or os.cpu_count() or 1)
+    with tqdm(total=len(changes) + 1, desc="sensitivity", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar, \
+            make_executor(workers, None, in_process=workers == 1) as ex:
+        rows = run_changes(gait_path(args.gait), profile, speed, changes, duration, args.foot, executor=ex,
+                           on_row=lambda r: bar.update(1))
+    out = Path(args.out)
+    csv_path = write_table(out / "sensitivity.csv", COLUMNS, rows)
+    title = f"gait {gait.name}, profile {profile}, servo {speed:g} deg/s, foot {nominal_foot}, {duration:g} s"
+    png = fig_sensitivity(rows, out / "fig_sensitivity.png", f"watschel-sim sensitivity: {title}")
+    summary = summarize(rows)
+    doc = {"gait": gait.name, "profile": profile, "profile_choice": {"profile": profile, "reason": why},
+           "servo_speed_deg_s": speed, "foot": nominal_foot, "duration_s": duration,
+           "constraints": load_robustness().constraints.as_dict(), **summary,
+           "files": {"csv": csv_path.name, "png": Path(png).name}}
+    with open(out / "summary.json", "w") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+    if args.json:
+        print(json.dumps(dict(doc, rows=rows), indent=2))
+        return 0
+    print(f"{title} (profile: {why}); one change at a time from the nominal twin")
+    print("| change | distance | fell | reach min | clearance min | every constraint |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for r in rows:
+        if r["skipped"]:
+            print(f"| {r['change']} | skipped: {r['skipped']} | | | | |")
+            continue
+        reach, lift = r["reach_min"], r["clearance_min_m"]
+        print(f"| {r['change']} | {r['distance_m'] * 1000:.1f} mm | {'yes' if r['fell'] else 'no'} | "
+              f"{'-' if reach is None else f'{reach:.3f}'} ({r['reach_worst_keyframe']}) | "
+              f"{'-' if lift is None else f'{lift * 1000:.2f} mm'} ({r['clearance_worst_step']}) | "
+              f"{'yes' if r['met'] else 'no'} |")
+    print(summary["verdict"])
+    print(f"wrote {csv_path}, {out / 'summary.json'}, {png}")
+    return 0
+
+
+def add_sensitivity(sub) -> None:
+    p = sub.add_parser("sensitivity", help="one profile on the nominal twin with one unmeasured thing changed at a time "
+                       "(servo kp, kv, deadband, torque; the foot; each segment +-5 ms): which keep every constraint")
+    _gait_args(p, profile=None)
+    _foot_arg(p)
+    p.add_argument("--servo-speed", type=option(low=0, low_open=True, unit="deg/s"), default=None, metavar="DEG_S",
+                   help="nominal servo speed in deg/s (default: the twin's servo); picks profile speed_<S> without "
+                        "--profile")
+    for k, unit, default in (("kp", "N m/rad", "x0.67, 0.83, 1.17, 1.33, 2 the twin's"),
+                             ("kv", "N m s/rad", "x0.6, 1.6 the twin's"), ("deadband", "us", "5,10"),
+                             ("torque", "N m", "x0.75, 1.25 the twin's")):
+        p.add_argument(f"--{k}", type=number_list(low=0, unit=unit), default=None, metavar="V,..",
+                       help=f"servo {k} values, {unit} (default {default}; range: config/twin.yaml servo.ranges)")
+    p.add_argument("--feet", type=name_list, default=None, metavar="F,..",
+                   help="foot designs to try instead of the nominal one (default: every other design of config/feet.yaml)")
+    p.add_argument("--shift-ms", type=number_list(low=-1000, high=1000, unit="ms"), default=None, metavar="MS,..",
+                   help="each tuned segment shifted by each value, one at a time (default -5,5)")
+    p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0,
+                   help="s per episode (the paper's 5)")
+    p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
+    p.add_argument("--out", default="out/sensitivity",
+                   help="folder of sensitivity.csv, summary.json, fig_sensitivity.png (default out/sensitivity)")
+    p.add_argument("--json", action="store_true", help="print summary.json with the rows")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sensitivity)
+
+
 # ---------------------------------------------------------------------- identify
 def cmd_identify(args) -> int:
     from .identify import main as identify_main
@@ -963,7 +1086,7 @@ def add_replay(sub) -> None:
 
 
 SUBCOMMANDS = [add_render, add_walk, add_fil_robustness, add_tune, add_feet, add_sweep_speed, add_sweep, add_robustness,
-               add_throw, add_identify, add_replay]
+               add_throw, add_sensitivity, add_identify, add_replay]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -343,3 +343,39 @@ def fig_throw(rows: list[dict], path, title: str):
     fig.savefig(path)
     plt.close(fig)
     return str(path)
+
+
+def fig_sensitivity(rows: list[dict], path, title: str):
+    """`watschel-sim sensitivity` (sensitivity.run_changes rows): per change (one bar row each, the nominal twin
+    first) the worst reach and the worst step clearance, green where every constraint is met, red where not,
+    an x where the twin fell; the constraints dashed. Skipped changes are left out."""
+    plt = _plt()
+    reach_bar, clear_bar = _bars()
+    done = [r for r in rows if not r["skipped"] and r["reach_min"] is not None and r["clearance_min_m"] is not None]
+    n = len(done)
+    fig, axs = plt.subplots(1, 2, figsize=(11, 1.2 + 0.22 * n), dpi=110, sharey=True, layout="constrained")
+    y = list(range(n))[::-1]
+    colors = ["tab:green" if r["met"] else "tab:red" for r in done]
+    for ax, key, scale, bar, label in ((axs[0], "reach_min", 1.0, reach_bar, "worst segment reach"),
+                                       (axs[1], "clearance_min_m", 1000.0, clear_bar * 1000, "worst step clearance (mm)")):
+        vals = [r[key] * scale for r in done]
+        cap = 3 * bar if key == "clearance_min_m" else None   # a hop of a few cm would hide the 2 mm that matter
+        shown = [min(v, cap) if cap else v for v in vals]
+        ax.barh(y, shown, color=colors, height=0.7)
+        for yi, v, sv, r in zip(y, vals, shown, done):
+            if r["fell"]:
+                ax.plot(sv, yi, "kx", ms=7, mew=2)
+            if cap and v > cap:
+                ax.text(cap, yi, f" {v:.1f}", va="center", ha="left", fontsize=7)
+        if cap:
+            ax.set_xlim(min(0.0, min(shown)) - 0.1, cap * 1.25)
+        ax.axvline(bar, color="0.3", ls="--", lw=0.9)
+        ax.set_xlabel(label)
+        ax.grid(axis="x", alpha=0.3)
+    axs[0].set_yticks(y, [r["change"] for r in done], fontsize=7)
+    axs[0].set_xlim(min(0.5, min(r["reach_min"] for r in done) - 0.05), 1.0)
+    fig.suptitle(f"{title}\ngreen: every constraint met, red: not, x: fell; dashed: reach {reach_bar:g}, "
+                 f"clearance {clear_bar * 1000:g} mm", fontsize=9)
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
