@@ -995,7 +995,8 @@ def add_sensitivity(sub) -> None:
     p.add_argument("--feet", type=name_list, default=None, metavar="F,..",
                    help="foot designs to try instead of the nominal one (default: every other design of config/feet.yaml)")
     p.add_argument("--shift-ms", type=number_list(low=-1000, high=1000, unit="ms"), default=None, metavar="MS,..",
-                   help="each tuned segment shifted by each value, one at a time (default -5,5)")
+                   help="each tuned segment shifted by each value, one at a time (default -5,5; a list that starts "
+                        "negative needs the =: --shift-ms=-10,10)")
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0,
                    help="s per episode (the paper's 5)")
     p.add_argument("--workers", type=option(integer=True, low=0), default=0, help="processes (0 = all cores)")
