@@ -587,6 +587,9 @@ def test_node_takes_an_integer_literal_for_a_float(key, tmp_path, ros_node):
 @pytest.mark.parametrize("name,args", [
     ("watschel-lip", ["config/lip_paper.yaml", "--keyframes"]),
     ("watschel-ik", ["--hip-z", "0.083", "--alpha", "0", "--stepp-diff", "0", "0"]),
+    # a subcommand's own output (not argparse's): its error handler must let the BrokenPipeError through
+    ("watschel-sim", ["throw", "--speeds", "200", "--alphas", "0.2", "--factors", "1", "--variants", "pure",
+                      "--quiet", "--out", "out/test_closed_pipe"]),
 ])
 def test_cli_output_into_a_closed_pipe_ends_quietly(name, args):
     """`watschel-lip ... | head -1`: the reader is gone before the CLI writes; no BrokenPipeError traceback."""

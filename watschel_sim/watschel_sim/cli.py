@@ -677,14 +677,18 @@ def cmd_robustness(args) -> int:
     return 0
 
 
+def _nominal_speed_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--servo-speed", type=option(low=0, low_open=True, unit="deg/s"), default=None, metavar="DEG_S",
+                   help="nominal servo speed in deg/s (default: the twin's servo); picks profile speed_<S> without "
+                        "--profile")
+
+
 def add_robustness(sub) -> None:
     p = sub.add_parser("robustness", help="one timing profile on the robustness set of config/robustness.yaml: "
                        "distance, fall, reach, clearance per twin; a CSV and a PNG")
     _gait_args(p, profile=None)
     _foot_arg(p)
-    p.add_argument("--servo-speed", type=option(low=0, low_open=True, unit="deg/s"), default=None, metavar="DEG_S",
-                   help="nominal servo speed in deg/s (default: the twin's servo); picks profile speed_<S> without "
-                        "--profile")
+    _nominal_speed_arg(p)
     p.add_argument("--corners", action="store_true",
                    help="every combination of the extreme levels (16 twins) instead of config's one-at-a-time set")
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0, help="s per episode")
@@ -984,9 +988,7 @@ def add_sensitivity(sub) -> None:
                        "(servo kp, kv, deadband, torque; the foot; each segment +-5 ms): which keep every constraint")
     _gait_args(p, profile=None)
     _foot_arg(p)
-    p.add_argument("--servo-speed", type=option(low=0, low_open=True, unit="deg/s"), default=None, metavar="DEG_S",
-                   help="nominal servo speed in deg/s (default: the twin's servo); picks profile speed_<S> without "
-                        "--profile")
+    _nominal_speed_arg(p)
     for k, unit, default in (("kp", "N m/rad", "x0.67, 0.83, 1.17, 1.33, 2 the twin's"),
                              ("kv", "N m s/rad", "x0.6, 1.6 the twin's"), ("deadband", "us", "5,10"),
                              ("torque", "N m", "x0.75, 1.25 the twin's")):
@@ -1103,6 +1105,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except BrokenPipeError:   # the reader of stdout is gone (`| head`): pipe_safe ends quietly, status 141
+        raise
     except (ValueError, OSError, RuntimeError) as e:  # ConfigError, SequenceError are ValueErrors
         print(f"watschel-sim {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2

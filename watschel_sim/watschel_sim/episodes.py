@@ -112,11 +112,17 @@ def run_episode(task: EpisodeTask) -> dict:
                         cycle_starts=cycle_start_times(g, "_candidate", names),
                         standing_com_z=standing_height(run, float(key_times[0])), perturbation=task.perturbation,
                         key_angles=np.array([poses[n] for n in names]))
+    return outcome(result)
+
+
+def outcome(result: WalkResult) -> dict:
+    """One played episode as the plain numbers the constraints judge (run_episode's dict, module doc)."""
+    run = result.run
     reach, lift = keyframe_reach(result), foot_clearance(result)
     worst_seg = min(reach["segments"], key=lambda x: x["reach"], default=None)
     worst_step = min(lift["steps"], key=lambda x: x["max_m"], default=None)
     both = run.contacts.all(axis=1)
-    return {"perturbation": task.perturbation.label, "distance_m": float(run.gcom[-1, 0] - run.gcom[0, 0]),
+    return {"perturbation": result.perturbation.label, "distance_m": float(run.gcom[-1, 0] - run.gcom[0, 0]),
             "fell": bool(run.fell or run.blew_up), "fall_time_s": run.fall_time, "duration_s": run.duration,
             "reach_min": reach["min"], "reach_worst_keyframe": worst_seg["keyframe"] if worst_seg else None,
             "segments": len(reach["segments"]),

@@ -404,6 +404,8 @@ def main(argv=None, prog: str = "python -m watschel_sim.identify") -> int:
     args = ap.parse_args(argv)
     try:
         return run(args)
+    except BrokenPipeError:   # watschel-sim's pipe_safe ends quietly, status 141
+        raise
     except (ValueError, OSError) as e:   # ConfigError is a ValueError
         print(f"{prog}: error: {e}", file=sys.stderr)
         return 2

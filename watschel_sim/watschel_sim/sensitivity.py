@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 from watschel_keyframes.gait import load_gait
 
-from .episodes import load_robustness
+from .episodes import load_robustness, outcome
 from .model import SERVO_UNITS, load_servo, load_twin_config
-from .walk import EPISODE_S, foot_clearance, keyframe_reach, sweep_servo, walk
+from .walk import EPISODE_S, sweep_servo, walk
 
 SERVO_FACTORS = {"kp": (2 / 3, 5 / 6, 7 / 6, 4 / 3, 2.0), "kv": (0.6, 1.6)}   # x the twin's nominal
 DEADBANDS_US = (5.0, 10.0)   # SG90-class datasheets: 5-10 us dead band
@@ -111,14 +111,8 @@ def run_change(job) -> dict:
     servo = sweep_servo(speed)
     if change.servo:
         servo = servo.replace(**dict(change.servo))
-    res = walk(g, "_changed", foot=change.foot or foot, duration=seconds, compare=False, servo=servo)
-    reach, lift = keyframe_reach(res), foot_clearance(res)
-    worst_seg = min(reach["segments"], key=lambda x: x["reach"], default=None)
-    worst_step = min(lift["steps"], key=lambda x: x["max_m"], default=None)
-    m = res.metrics
-    row.update(distance_m=float(m["distance_m"]), fell=bool(m["fell"] or m["blew_up"]), reach_min=reach["min"],
-               reach_worst_keyframe=worst_seg["keyframe"] if worst_seg else None, clearance_min_m=lift["min_m"],
-               clearance_worst_step=(f"{worst_step['lean']} lean {worst_step['step']}" if worst_step else None))
+    o = outcome(walk(g, "_changed", foot=change.foot or foot, duration=seconds, compare=False, servo=servo))
+    row.update({k: o[k] for k in COLUMNS if k in o})
     row["met"] = load_robustness().constraints.met(row)
     return row
 
