@@ -854,11 +854,7 @@ def cmd_throw(args) -> int:
     doc = {"foot": foot, "constraints": c.as_dict(), "speeds_deg_s": axes[0], "alphas_rad": axes[1],
            "factors": axes[2], "variants": axes[3], "per_speed": per_speed,
            "files": {"csv": csv_path.name, "png": Path(png).name}}
-    with open(out / "summary.json", "w") as f:
-        json.dump(doc, f, indent=2)
-        f.write("\n")
-    if args.json:
-        print(json.dumps(dict(doc, rows=rows), indent=2))
+    if _summary(out, doc, rows, args.json):
         return 0
     for key, s in per_speed.items():
         print(f"\n### {key} deg/s, foot {foot}")
@@ -866,6 +862,16 @@ def cmd_throw(args) -> int:
         print(s["verdict"])
     print(f"\nwrote {csv_path}, {out / 'summary.json'}, {png}")
     return 0
+
+
+def _summary(out: Path, doc: dict, rows: list, as_json: bool) -> bool:
+    """Write out/summary.json; with --json also print it with the rows (True: the caller prints nothing else)."""
+    with open(out / "summary.json", "w") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+    if as_json:
+        print(json.dumps(dict(doc, rows=rows), indent=2))
+    return as_json
 
 
 def add_throw(sub) -> None:
@@ -902,11 +908,9 @@ def cmd_sensitivity(args) -> int:
     from .plots import fig_sensitivity
     from .sensitivity import (
         COLUMNS,
-        DEADBANDS_US,
         MAX_CHANGES,
-        SERVO_FACTORS,
         SHIFTS_S,
-        TORQUE_FACTORS,
+        default_servo_values,
         foot_changes,
         run_changes,
         servo_changes,
@@ -930,10 +934,7 @@ def cmd_sensitivity(args) -> int:
                 feet[f]
             except ValueError as e:
                 raise bad(opt, e) from None
-    values = {"kp": args.kp if args.kp is not None else [round(servo.kp * f, 4) for f in SERVO_FACTORS["kp"]],
-              "kv": args.kv if args.kv is not None else [round(servo.kv * f, 4) for f in SERVO_FACTORS["kv"]],
-              "deadband": args.deadband if args.deadband is not None else list(DEADBANDS_US),
-              "torque": args.torque if args.torque is not None else [round(servo.torque * f, 4) for f in TORQUE_FACTORS]}
+    values = {k: v if getattr(args, k) is None else getattr(args, k) for k, v in default_servo_values(servo).items()}
     changes = []
     for k, v in values.items():
         try:
@@ -960,11 +961,7 @@ def cmd_sensitivity(args) -> int:
            "servo_speed_deg_s": speed, "foot": nominal_foot, "duration_s": duration,
            "constraints": load_robustness().constraints.as_dict(), **summary,
            "files": {"csv": csv_path.name, "png": Path(png).name}}
-    with open(out / "summary.json", "w") as f:
-        json.dump(doc, f, indent=2)
-        f.write("\n")
-    if args.json:
-        print(json.dumps(dict(doc, rows=rows), indent=2))
+    if _summary(out, doc, rows, args.json):
         return 0
     print(f"{title} (profile: {why}); one change at a time from the nominal twin")
     print("| change | distance | fell | reach min | clearance min | every constraint |")

@@ -83,13 +83,17 @@ def foot_changes(feet, nominal_foot: str) -> list[Change]:
     return [Change(f"foot {f}", "foot", foot=f) for f in feet if f != nominal_foot]
 
 
+def default_servo_values(servo) -> dict:
+    """The default servo values to try: kp x 0.67-2, kv x 0.6 and 1.6, deadband 5 and 10 us, torque x 0.75, 1.25."""
+    return {"kp": [round(servo.kp * f, 4) for f in SERVO_FACTORS["kp"]],
+            "kv": [round(servo.kv * f, 4) for f in SERVO_FACTORS["kv"]], "deadband": list(DEADBANDS_US),
+            "torque": [round(servo.torque * f, 4) for f in TORQUE_FACTORS]}
+
+
 def default_changes(gait, profile: str, servo=None, feet=None, nominal_foot: str | None = None) -> list[Change]:
-    """The default set: kp x 0.67-2, kv x 0.6 and 1.6, deadband 5 and 10 us, torque x 0.75 and 1.25, every
-    other foot design, and every tuned segment +-5 ms."""
+    """The default set: default_servo_values, every other foot design, and every tuned segment +-5 ms."""
     servo = servo or load_servo()
-    out = servo_changes(servo, kp=[round(servo.kp * f, 4) for f in SERVO_FACTORS["kp"]],
-                        kv=[round(servo.kv * f, 4) for f in SERVO_FACTORS["kv"]], deadband=DEADBANDS_US,
-                        torque=[round(servo.torque * f, 4) for f in TORQUE_FACTORS])
+    out = servo_changes(servo, **default_servo_values(servo))
     if feet:
         out += foot_changes(feet, nominal_foot)
     return out + timing_changes(gait, profile)
