@@ -29,11 +29,13 @@ import logging
 import multiprocessing as mp
 import os
 import socket
+import threading
 import uuid
 
 MAX_RETRIES = 5          # Ray: runs of a task whose worker or node died, before the map fails
 CONNECT_TIMEOUT_S = 5.0  # s to reach the head's port before ray.init is tried
 RAY_HINT = "start one with `ray start --head --port=6379` (docs/sweeps.md)"
+TERMINATE_TIMEOUT_S = 30.0   # s: Pool.terminate's last step (joining its task-handler thread) once hung past pytest's 300 s
 AUTH_HINT = "RAY_AUTH_MODE=token here too, with the head's ~/.ray/auth_token (docs/sweeps.md)"
 
 _STATE: dict = {}  # per worker process: the setup's token and its error, if it failed
@@ -112,10 +114,25 @@ class LocalExecutor:
             return
         if exc_type is None:
             self.pool.close()
-        else:
-            self.pool.terminate()
+        elif not self._terminated():
+            self.pool = None   # the workers are gone (terminate kills them before it joins its threads)
+            return
         self.pool.join()
         self.pool = None
+
+    def _terminated(self) -> bool:
+        """Pool.terminate(), given TERMINATE_TIMEOUT_S: False if it did not return. It kills the workers first
+        and then joins the pool's handler threads; that join once hung (a fresh-clone CI run, 2026-12-23, a
+        setup error with 2 workers; not reproduced in 8 runs), so it runs in a daemon thread that is left
+        behind if it hangs."""
+        t = threading.Thread(target=self.pool.terminate, name="pool-terminate", daemon=True)
+        t.start()
+        t.join(TERMINATE_TIMEOUT_S)
+        if t.is_alive():
+            logging.getLogger(__name__).warning("worker pool: terminate did not return in %g s; left behind",
+                                                TERMINATE_TIMEOUT_S)
+            return False
+        return True
 
     def map(self, fn, items, on_result=None) -> list:
         """[fn(item) for item in items], computed by the workers; on_result(index, result) as each arrives."""
