@@ -39,6 +39,7 @@ from watschel_ik.kinematics import UnreachableError, inverse
 from watschel_keyframes.gait import load_gait
 from watschel_sim.episodes import EpisodeTask, load_robustness, run_episode
 from watschel_sim.executor import make_executor
+from watschel_sim.tune import Score
 from watschel_sim.walk import MAX_EPISODE_S, sweep_servo
 
 NAMES = ("alpha", "alpha_first", "stepp_diff", "hip_z", "ready", "lean_first", "swing_first", "lean", "swing",
@@ -121,12 +122,6 @@ def write_gait(x, speed, out, score_line):
     Path(out).write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
-def worst(outcomes, key):
-    """The smallest value over the twins; None where a twin measured nothing (no step in a short episode)."""
-    vals = [o[key] for o in outcomes]
-    return None if any(v is None for v in vals) else min(vals)
-
-
 def fail(msg):
     print(f"search_waddle: {msg}", file=sys.stderr)
     sys.exit(2)
@@ -186,18 +181,18 @@ def main(argv=None) -> int:
                 if joint_poses(x, geometry) is not None:
                     xs.append(x)
             for x, o in zip(xs, evaluate(ex, gait_file, xs, twins, a.servo_speed, a.episode, geometry, bar)):
-                feas = c.feasible(o)
-                scored.append((feas, -min(v["distance_m"] for v in o) if feas else c.violation(o), x, o))
+                sc = Score.of(o, c)   # the tuner's numbers: feasible, violation, worst distance, reach, clearance
+                scored.append((sc.feasible, -sc.score_m if sc.feasible else sc.violation, x, o, sc))
             scored.sort(key=lambda s: (not s[0], s[1]))
             elite = np.array([s[2] for s in scored[:ELITE]])
             mu, sd = elite.mean(0), np.maximum(elite.std(0), (HIGH - LOW) * MIN_SD)
-            feas, score, x, o = scored[0]
-            reach, lift = worst(o, "reach_min"), worst(o, "clearance_min_m")
+            feas, score, x, o, sc = scored[0]
+            reach, lift = sc.reach_min, sc.clearance_min_m
             tqdm.write(f"generation {gen}: best {'feasible' if feas else 'infeasible'}, "
                        + (f"worst-twin distance {-score * 1000:.1f} mm" if feas else f"violation {score:.3f}")
                        + f", reach {'-' if reach is None else f'{reach:.3f}'}, clearance "
                        + ("-" if lift is None else f"{lift * 1000:.2f} mm"), file=sys.stderr)
-    feas, score, x, o = scored[0]
+    feas, score, x, o, _ = scored[0]
     best = dict(zip(NAMES, (round(float(v), 6) for v in x)))
     line = (f"examples/search_waddle.py --servo-speed {a.servo_speed:g} --seed {a.seed} --generations "
             f"{a.generations} --population {a.population} --episode {a.episode:g} --sd {a.sd:g}: "

@@ -83,6 +83,19 @@ def writable_dir(path: str, opt: str) -> None:
         raise bad(opt, f"cannot write into {path}: {e.strerror}") from None
 
 
+def _check_feet(names, opt: str):
+    """config/feet.yaml's designs (description.Feet), refusing any of `names` it does not have (its message, `opt`)."""
+    from .description import load_feet
+
+    feet = load_feet()
+    for f in names:
+        try:
+            feet[f]
+        except ValueError as e:
+            raise bad(opt, e) from None
+    return feet
+
+
 def _foot_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foot", default=None, help="foot design of config/feet.yaml (default: its `default`)")
 
@@ -827,7 +840,6 @@ def cmd_throw(args) -> int:
 
     from watschel_core.files import write_table
 
-    from .description import load_feet
     from .episodes import load_robustness
     from .plots import fig_throw
     from .throw import ALPHAS_RAD, COLUMNS, FACTORS, SPEEDS_DEG_S, VARIANTS, check_grid, summarize, throw_map
@@ -836,10 +848,7 @@ def cmd_throw(args) -> int:
     axes = check_grid(args.speeds or SPEEDS_DEG_S, args.alphas or ALPHAS_RAD, args.factors or FACTORS,
                       args.variants or VARIANTS, names)
     if args.foot is not None:
-        try:
-            load_feet()[args.foot]
-        except ValueError as e:
-            raise bad("--foot", e) from None
+        _check_feet([args.foot], "--foot")
     writable_dir(args.out, "--out")
     n = len(axes[0]) * len(axes[1]) * len(axes[2]) * len(axes[3])
     with tqdm(total=n, desc="throw", unit="episode", disable=args.quiet, dynamic_ncols=True) as bar:
@@ -901,7 +910,6 @@ def cmd_sensitivity(args) -> int:
 
     from watschel_core.files import write_table
 
-    from .description import load_feet
     from .episodes import load_robustness
     from .executor import make_executor
     from .model import load_servo
@@ -926,14 +934,9 @@ def cmd_sensitivity(args) -> int:
     profile, why = _pick(gait, args)
     duration = bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
     bounded(args.workers, "--workers", low=0, high=MAX_WORKERS, integer=True)
-    feet = load_feet()
+    feet = _check_feet([args.foot] if args.foot else [], "--foot")
+    _check_feet(args.feet or [], "--feet")
     nominal_foot = args.foot or feet.default
-    for opt, names in (("--foot", [nominal_foot]), ("--feet", args.feet or [])):
-        for f in names:
-            try:
-                feet[f]
-            except ValueError as e:
-                raise bad(opt, e) from None
     values = {k: v if getattr(args, k) is None else getattr(args, k) for k, v in default_servo_values(servo).items()}
     changes = []
     for k, v in values.items():

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from watschel_keyframes.gait import load_gait
 
 from .episodes import load_robustness, outcome
+from .executor import LocalExecutor
 from .model import SERVO_UNITS, load_servo, load_twin_config
 from .walk import EPISODE_S, sweep_servo, walk
 
@@ -100,8 +101,9 @@ def default_changes(gait, profile: str, servo=None, feet=None, nominal_foot: str
 
 
 def run_change(job) -> dict:
-    """One row: job = (gait file, profile, nominal servo speed deg/s, Change, seconds, foot); a worker."""
-    gait_file, profile, speed, change, seconds, foot = job
+    """One row: job = (gait file, profile, the nominal servo (ServoModel), Change, seconds, foot, Constraints);
+    a worker. The servo and the constraints come with the job: nothing is read from config/ per episode."""
+    gait_file, profile, servo, change, seconds, foot, constraints = job
     row = {"change": change.label, "kind": change.kind, "distance_m": None, "fell": None, "reach_min": None,
            "reach_worst_keyframe": None, "clearance_min_m": None, "clearance_worst_step": None, "met": None,
            "skipped": change.skipped}
@@ -112,12 +114,11 @@ def run_change(job) -> dict:
     for k, s in change.shift:
         d[k] = round(d[k] + s, 6)
     g = g.with_profile("_changed", d)
-    servo = sweep_servo(speed)
     if change.servo:
         servo = servo.replace(**dict(change.servo))
     o = outcome(walk(g, "_changed", foot=change.foot or foot, duration=seconds, compare=False, servo=servo))
     row.update({k: o[k] for k in COLUMNS if k in o})
-    row["met"] = load_robustness().constraints.met(row)
+    row["met"] = constraints.met(row)
     return row
 
 
@@ -127,16 +128,11 @@ def run_changes(gait_file, profile: str, speed: float, changes: list[Change], se
     (watschel_sim.executor); None: here, one after the other."""
     if len(changes) + 1 > MAX_CHANGES:
         raise ValueError(f"{len(changes) + 1} episodes: at most {MAX_CHANGES} per call")
-    jobs = [(str(gait_file), profile, float(speed), c, float(seconds), foot)
+    servo, constraints = sweep_servo(speed), load_robustness().constraints
+    jobs = [(str(gait_file), profile, servo, c, float(seconds), foot, constraints)
             for c in [Change("none (the nominal twin)", "nominal")] + list(changes)]
-    if executor is None:
-        rows = []
-        for j in jobs:
-            rows.append(run_change(j))
-            if on_row:
-                on_row(rows[-1])
-        return rows
-    return executor.map(run_change, jobs, on_result=(lambda i, r: on_row(r)) if on_row else None)
+    ex = executor if executor is not None else LocalExecutor(1, in_process=True)
+    return ex.map(run_change, jobs, on_result=(lambda i, r: on_row(r)) if on_row else None)
 
 
 def summarize(rows: list[dict]) -> dict:

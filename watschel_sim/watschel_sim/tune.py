@@ -588,11 +588,6 @@ def _scores(ev: Evaluator, space: SearchSpace, cands, seconds: float, constraint
             for r in ev.run([(space.durations(c), space.joint_poses(c)) for c in cands], seconds)]
 
 
-def _worst(outs, key):
-    vals = [o[key] for o in outs if o.get(key) is not None]
-    return min(vals) if len(vals) == len(outs) else None
-
-
 def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float, constraints=None):
     """The best candidate that walks `check_s` s on every twin (no fall, forward; with `constraints`, also every
     constraint met over the whole check: a gait whose steps stop lifting after a while, or after the re-PLAY of
@@ -609,9 +604,10 @@ def _check_best(ev: Evaluator, space: SearchSpace, ranked, check_s: float, const
             d = [float(o["distance_m"]) for o in r]
             # no twin may fall, nor walk backwards over the check (slow drifts show only after 5 s)
             ok = not any(bool(o["fell"]) for o in r) and min(d) > 0
-            if constraints is not None:
-                ok = ok and all(constraints.met(o) for o in r)
-                checks.append(Check(list(cand), ok, d, _worst(r, "reach_min"), _worst(r, "clearance_min_m")))
+            if constraints is not None:   # Score.of: feasible (every constraint on every twin), worst reach, clearance
+                long = Score.of(r, constraints)
+                ok = ok and long.feasible
+                checks.append(Check(list(cand), ok, d, long.reach_min, long.clearance_min_m))
             else:
                 checks.append(Check(list(cand), ok, d))
             if not ok:
