@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Publish a gait's keyframe sequence on `keyframe_sequence` from your own script.
 
-    python examples/publish_sequence.py --gait paper --profile real --cycles 3
+    python examples/publish_sequence.py --gait waddle --profile real --cycles 3
 
 The twin node or the servo bridge (or anything subscribed) plays it. Edit the sequence freely:
 it is validated before sending (joint limits, increasing times, firmware capacity).
@@ -10,10 +10,11 @@ import argparse
 import sys
 
 from watschel_keyframes import load_gait
+from watschel_keyframes.gait import DEFAULT_GAIT
 from watschel_keyframes.ros import publish_sequence
 
 ap = argparse.ArgumentParser()
-ap.add_argument("--gait", default="paper")
+ap.add_argument("--gait", default=DEFAULT_GAIT)
 ap.add_argument("--profile", default="real")
 ap.add_argument("--cycles", type=int, default=None)
 ap.add_argument("--timeout", type=float, default=5.0, help="s to wait for a subscriber")

@@ -13,9 +13,11 @@ from test_record import TYPES, read_both
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import ROOT, spin_for
+from watschel_bringup.demo import DEMO_SERVO_SPEED
 from watschel_core.names import TOPIC
 from watschel_core.ros import sequence_qos
 from watschel_core.sequence import KeyframeSequence
+from watschel_keyframes.gait import DEFAULT_GAIT
 from watschel_sim.twin import Twin
 from watschel_sim.walk import PAPER_DISTANCE_M
 
@@ -31,14 +33,20 @@ def test_demo_runs_the_main_job_end_to_end(tmp_path):
     text = p.stdout
     # 1. the LIP footstep table, 2. the keyframe table received over DDS, 3. the twin's report
     assert "3D-LIP footsteps of" in text and "received keyframe_sequence over DDS from keyframe_publisher" in text
-    assert "lean_left" in text and "slide_back_right" in text
+    assert "lean_left" in text and "swing_right" in text
     assert f"report: {out}" in text and "cm/s" in text and "y amplitude twin" in text
+    # the default gait with the profile tuned for the demo's servo speed, the assumption said in the output
+    assert f"gait '{DEFAULT_GAIT}'" in text and f"servo {DEMO_SERVO_SPEED:g} deg/s (assumed, not measured" in text
     s = json.loads((out / "summary.json").read_text())
-    assert s["foot"] == "tpu_mat" and s["profile"] == "sim" and not s["fell"]
+    assert s["foot"] == "tpu_mat" and s["profile"] == f"speed_{DEMO_SERVO_SPEED:g}" and not s["fell"]
+    assert s["servo"]["speed_deg_s"] == pytest.approx(DEMO_SERVO_SPEED)   # twin_node's servo_speed parameter
     assert s["speed_m_s"] == pytest.approx(s["distance_m"] / s["duration_s"])
-    # the gait played over ROS walks (start, >= 5 s of cycles, end, settle): at least the paper's 5 s distance
+    # the gait played over ROS walks (start, >= 5 s of cycles, end, settle): at least the paper's 5 s distance,
+    # by steps: every move reached to 80 %, every swing foot 2 mm up (the constraints, met on this twin)
     assert s["duration_s"] >= 5.0 and s["distance_m"] >= PAPER_DISTANCE_M
-    assert len(s["step_lengths_m"]) >= 10
+    assert s["keyframe_reach"]["min"] >= 0.8 and s["foot_clearance_m"]["min_m"] >= 0.002
+    assert "meets the constraints" in text
+    assert len(s["step_lengths_m"]) >= 3
     assert s["lip_comparison"]["y_period_twin_s"] > 0
     for name in ("fig14_gcom_xy.png", "fig15_gcom_y.png", "fig16_com_z.png"):
         assert imageio.imread(out / name).std() > 10, name
@@ -57,6 +65,8 @@ def test_demo_rejects_bad_arguments(tmp_path):
     for args, message in ((["--cycles", "-1"], "argument --cycles: must be an integer >= 0"),
                           (["--rate", "0"], "argument --rate: must be > 0"),
                           (["--profile", "fast"], "no profile 'fast'"),
+                          (["--servo-speed", "5000"], "argument --servo-speed: must be in [0.872665, 10.472] rad/s"),
+                          (["--servo-speed", "-1"], "argument --servo-speed: must be >= 0"),
                           (["--gait", str(tmp_path / "no.yaml")], "argument --gait: ")):
         p = subprocess.run([sys.executable, "-m", "watschel_bringup.demo", "--out", str(tmp_path / "x")] + args,
                            capture_output=True, text=True, cwd=ROOT, timeout=60)
@@ -90,3 +100,11 @@ def test_twin_node_rejects_a_bad_report_gait(start_node, tmp_path):
     n = start_node("watschel_sim.twin_node", {"report_gait": "paper", "report_profile": "fast"})
     assert n.proc.wait(60) == 2
     assert "no profile 'fast'" in n.output()
+
+
+def test_twin_node_servo_speed_parameter(start_node):
+    """servo_speed: 0 keeps the twin's servo; a speed outside twin.yaml's range exits 2 naming it."""
+    n = start_node("watschel_sim.twin_node", {"servo_speed": 5000.0})
+    assert n.proc.wait(60) == 2
+    assert "parameter 'servo_speed' (deg/s) must be in [0.872665, 10.472] rad/s" in n.output()
+    assert "Traceback" not in n.output()

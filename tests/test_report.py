@@ -177,7 +177,7 @@ def test_identify_subcommand_fits_and_refuses_in_one_line(tmp_path):
 
 def test_sweep_speed_writes_the_rows_walk_measures(tmp_path):
     out = tmp_path / "sweep"
-    p = subprocess.run(CLI + ["sweep-speed", "--profiles", "real,sim", "--speeds", "50,400", "--duration", "1.5",
+    p = subprocess.run(CLI + ["sweep-speed", "--gait", "paper", "--profiles", "real,sim", "--speeds", "50,400", "--duration", "1.5",
                               "--workers", "2", "--out", str(out), "--json", "--quiet"],
                        capture_output=True, text=True, cwd=ROOT, timeout=180)
     assert p.returncode == 0, p.stderr
@@ -204,7 +204,8 @@ def test_sweep_speed_writes_the_rows_walk_measures(tmp_path):
     (["--profiles", "sim,"], "argument --profiles: an empty profile name"),
 ])
 def test_sweep_speed_refuses_in_one_line(tmp_path, args, message):
-    p = subprocess.run(CLI + ["sweep-speed", "--quiet", "--out", str(tmp_path / "x")] + args, capture_output=True,
+    p = subprocess.run(CLI + ["sweep-speed", "--gait", "paper", "--quiet", "--out", str(tmp_path / "x")] + args,
+                       capture_output=True,
                        text=True, cwd=ROOT, timeout=60)
     lines = p.stderr.splitlines()
     assert p.returncode == 2 and len(lines) == 1 and message in lines[0], p.stderr

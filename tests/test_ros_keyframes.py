@@ -14,6 +14,7 @@ from watschel_core.ros import sequence_qos
 from watschel_core.sequence import KeyframeSequence
 from watschel_ik.kinematics import inverse
 from watschel_keyframes import load_gait
+from watschel_keyframes.gait import DEFAULT_GAIT
 
 
 def subscribe(node, topic=TOPIC):
@@ -36,7 +37,7 @@ def test_publisher_node_sends_exact_sequence(start_node, ros_node):
 
 def test_late_subscriber_gets_latched_sequence(start_node, ros_node):
     node, _, ex = ros_node
-    proc = start_node("watschel_keyframes.publisher_node", {"profile": "sim", "cycles": 1})
+    proc = start_node("watschel_keyframes.publisher_node", {"gait": "paper", "profile": "sim", "cycles": 1})
     assert proc.wait_for_output("published gait", 20), proc.output()
     time.sleep(0.5)
     got = subscribe(node)  # subscribes after the one and only publish
@@ -82,6 +83,12 @@ def test_ik_node_rejects_unreachable_keyframe(start_node, ros_node):
     assert not spin_for(ex, lambda: got, 2.0)
 
 
+def _keyframes(cycles: int) -> int:
+    """Keyframes of the default gait (the publisher's and the example's) with `cycles` cycles."""
+    g = load_gait(DEFAULT_GAIT)
+    return len(g.start) + len(g.cycle) * cycles + len(g.end)
+
+
 def test_script_api_example(ros_node):
     node, _, ex = ros_node
     got = subscribe(node)
@@ -90,8 +97,9 @@ def test_script_api_example(ros_node):
     assert spin_for(ex, lambda: got, 20)
     out, _ = p.communicate(timeout=20)
     assert p.returncode == 0, out
-    assert "published 12 keyframes" in out and "to 1 subscriber(s)" in out
-    assert len(got[0].points) == 12
+    n = _keyframes(2)   # the default gait, start + 2 cycles + end
+    assert f"published {n} keyframes" in out and "to 1 subscriber(s)" in out
+    assert len(got[0].points) == n
 
 
 def test_script_api_rejects_invalid_sequence():
@@ -106,10 +114,10 @@ def test_publisher_republishes_on_parameter_change(start_node, ros_node):
     got = subscribe(node)
     proc = start_node("watschel_keyframes.publisher_node", {"cycles": 1})
     assert spin_for(ex, lambda: got, 20), proc.output()
-    assert len(got[-1].points) == 8
+    assert len(got[-1].points) == _keyframes(1)
     set_parameters(node, ex, "keyframe_publisher", {"cycles": 2})
     assert spin_for(ex, lambda: len(got) >= 2, 10), proc.output()
-    assert len(got[-1].points) == 12
+    assert len(got[-1].points) == _keyframes(2)
 
 
 def _set_params(node, ex, service, params):
@@ -133,7 +141,7 @@ def test_publisher_refuses_huge_cycles_at_runtime_and_keeps_running(start_node, 
     result = _set_params(node, ex, service, {"cycles": 1_000_000_000})[0]
     assert time.monotonic() - t0 < 5
     assert not result.successful
-    assert "4000000004 keyframes, more than the 100 the firmware can store" in result.reason
+    assert f"{_keyframes(1_000_000_000)} keyframes, more than the 100 the firmware can store" in result.reason
     for bad, words in ((1.5, "parameter 'cycles' must be an integer >= -1, got 1.5"), (-2, "must be an integer >= -1"),
                        ("many", "must be an integer >= -1, got 'many'")):
         result = _set_params(node, ex, service, {"cycles": bad})[0]
@@ -148,14 +156,14 @@ def test_publisher_refuses_huge_cycles_at_runtime_and_keeps_running(start_node, 
     assert len(got) == 1  # nothing republished
     result = _set_params(node, ex, service, {"cycles": 2})[0]
     assert result.successful and spin_for(ex, lambda: len(got) == 2, 10)
-    assert len(got[-1].points) == 12
+    assert len(got[-1].points) == _keyframes(2)
 
 
 def test_publisher_huge_cycles_at_start_is_logged_and_waits(start_node, ros_node):
     node, _, ex = ros_node
     proc = start_node("watschel_keyframes.publisher_node", {"cycles": 1_000_000_000})
     assert proc.wait_for_output("not publishing", 20), proc.output()
-    assert "gait 'paper' with 1000000000 cycle(s) has 4000000004 keyframes" in proc.output()
+    assert f"gait '{DEFAULT_GAIT}' with 1000000000 cycle(s) has {_keyframes(1_000_000_000)} keyframes" in proc.output()
     assert proc.proc.poll() is None
 
 

@@ -250,6 +250,12 @@ def test_pick_profile_by_servo_speed(tmp_path):
     assert pick_profile(g, None, 200)[0] == "speed_100"   # |log 2| both ways: the slower
     assert pick_profile(g, "real", 100) == ("real", "given by --profile")
     assert pick_profile(g, None, None)[0] == "sim"
+    # without --servo-speed: the profile for the twin's own servo, said so; --servo-speed wins over it
+    assert pick_profile(g, None, None, twin_speed_deg_s=400) == ("speed_400", "tuned for the twin's servo speed 400 deg/s")
+    assert pick_profile(g, None, 100, twin_speed_deg_s=400)[0] == "speed_100"
+    assert "the twin's servo speed 50 deg/s" in pick_profile(g, None, None, twin_speed_deg_s=50)[1]
+    assert pick_profile(load_gait(_gait_without_speed_profiles(tmp_path / "b.yaml")), None, None,
+                        twin_speed_deg_s=400)[0] == "sim"   # no speed_<S> profile: the default
     assert speed_profile(50) == "speed_50" and speed_profile(75.5) == "speed_75.5"
     bare = load_gait(_gait_without_speed_profiles(tmp_path / "bare.yaml"))
     with pytest.raises(ValueError, match="no profile tuned for a servo speed"):
@@ -293,7 +299,7 @@ def test_robustness_cli_table_csv_and_png(tmp_path):
     import imageio.v2 as imageio
 
     out = tmp_path / "r"
-    p = subprocess.run(CLI + ["robustness", "--profile", "sim", "--servo-speed", "50", "--duration", "1", "--check", "0",
+    p = subprocess.run(CLI + ["robustness", "--gait", "paper", "--profile", "sim", "--servo-speed", "50", "--duration", "1", "--check", "0",
                               "--workers", "2", "--quiet", "--out", str(out), "--json"],
                        capture_output=True, text=True, cwd=ROOT, timeout=180)
     assert p.returncode == 0, p.stderr

@@ -113,3 +113,52 @@ def test_the_constrained_long_check_asks_every_constraint_over_check_s():
     assert c.reach_min >= C.reach_min and c.clearance_min_m >= C.clearance_min_m
     assert res.score.check_reach_min == c.reach_min and res.score.check_clearance_min_m == c.clearance_min_m
     assert min(c.distances_m) > 6 * ROB.goal_distance_m
+
+
+def test_the_default_gait_is_the_waddle_everywhere_and_walk_picks_the_profile_for_the_servo():
+    """DEFAULT_GAIT is every entry point's default; without --profile `walk` plays the speed_<S> profile tuned for
+    --servo-speed S, or for the twin's own servo (the paper's 50 deg/s: speed_50, which lifts nothing)."""
+    import argparse
+    import inspect
+
+    import yaml
+
+    from watschel_bringup.demo import parser as demo_parser
+    from watschel_keyframes.gait import DEFAULT_GAIT
+    from watschel_keyframes.publisher_node import DEFAULTS
+    from watschel_servo_bridge.calibration import POSE_GAIT
+    from watschel_sim.cli import build_parser
+    from watschel_sim.episodes import pick_profile
+    from watschel_sim.model import load_servo
+    from watschel_sim.tune import TuneSettings
+    from watschel_sim.walk import walk
+    from watschel_studio.cli import parser as studio_parser
+
+    assert DEFAULT_GAIT == "waddle"
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    with_gait = {name: p.get_default("gait") for name, p in sub.choices.items() if p.get_default("gait") is not None}
+    assert {"walk", "tune", "robustness", "sensitivity", "render", "feet", "sweep", "sweep-speed"} <= set(with_gait)
+    assert set(with_gait.values()) == {DEFAULT_GAIT}, with_gait
+    assert demo_parser().get_default("gait") == studio_parser().get_default("gait") == DEFAULT_GAIT
+    assert DEFAULTS["gait"] == POSE_GAIT == TuneSettings().gait == DEFAULT_GAIT
+    assert inspect.signature(walk).parameters["gait"].default == DEFAULT_GAIT
+    params = yaml.safe_load((ROOT / "watschel_bringup/config/keyframe_publisher.yaml").read_text())
+    assert params["/**"]["ros__parameters"]["gait"] == DEFAULT_GAIT
+    g = load_gait(DEFAULT_GAIT)
+    for s in (50, 100, 200, 400, 600):
+        assert pick_profile(g, None, s)[0] == f"speed_{s}"
+    # the twin's own servo (nominal, or an identified one): its speed picks the profile, and the reason says so
+    twin_speed = float(np.degrees(load_servo().speed))
+    assert "the twin's servo speed" in pick_profile(g, None, None, twin_speed_deg_s=twin_speed)[1]
+    assert pick_profile(g, None, None, twin_speed_deg_s=50.0)[0] == "speed_50"
+
+
+def test_walk_cli_on_the_default_gait_meets_the_constraints_at_400_deg_s(tmp_path):
+    """The done criterion's command, as a user types it: no --gait, no --profile."""
+    p = subprocess.run(CLI + ["walk", "--servo-speed", "400", "--json", "--no-video", "--no-plots",
+                              "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    s = json.loads(p.stdout)
+    assert s["profile_choice"]["profile"] == "speed_400" and s["gait"] == "waddle"
+    assert s["distance_m"] >= 0.035 and not s["fell"]
+    assert s["keyframe_reach"]["min"] >= C.reach_min and s["foot_clearance_m"]["min_m"] >= C.clearance_min_m

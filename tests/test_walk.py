@@ -275,7 +275,8 @@ def test_cli_numbers_get_one_line_naming_the_option(tmp_path):
             (["walk", "--no-video", "--settle", "-1"], "argument --settle: must be >= 0 s, got -1.0"),
             (["walk", "--no-video", "--settle", "1e9"], "argument --settle: must be in [0, 600] s, got 1000000000.0"),
             (["walk", "--no-video", "--duration", "1e9"], "argument --duration: must be in (0, 600] s, got 1000000000.0"),
-            (["walk", "--no-video", "--cycles", "1000000000"], "argument --cycles: " + str(ROOT / "config/gaits/paper.yaml")
+            (["walk", "--no-video", "--gait", "paper", "--profile", "sim", "--cycles", "1000000000"],
+             "argument --cycles: " + str(ROOT / "config/gaits/paper.yaml")
              + ": 1000000000 cycles of profile 'sim' (settle 0.5 s) play 2.69e+08 s, more than the 600 s an episode "
                "may last: cycles must be <= 2226"),
             (["walk", "--no-video", "--cycles", "9" * 400], "about 1e399 cycles"),

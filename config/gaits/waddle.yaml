@@ -147,3 +147,67 @@ profiles:
       candidates_evaluated: 160
       twin_outcomes: {nominal: {distance_m: 0.1575, fell: false, reach_min: 0.785, clearance_min_m: 0.00201}, friction x0.7: {distance_m: 0.15436, fell: false, reach_min: 0.785, clearance_min_m: 0.00174}, friction x1.3: {distance_m: 0.15775, fell: false, reach_min: 0.785, clearance_min_m: 0.00215}, mass x0.9: {distance_m: 0.13873, fell: false, reach_min: 0.784, clearance_min_m: 0.00173}, mass x1.1: {distance_m: 0.17505, fell: false, reach_min: 0.787, clearance_min_m: 0.00207}, servo_speed x0.8: {distance_m: 0.1555, fell: false, reach_min: 0.72, clearance_min_m: 0.00061}, servo_speed x1.2: {distance_m: 0.15716, fell: false, reach_min: 0.795, clearance_min_m: 0.00194}, latency 1 frames: {distance_m: 0.15924, fell: false, reach_min: 0.785, clearance_min_m: 0.00201}, latency 2 frames: {distance_m: 0.1609, fell: false, reach_min: 0.785, clearance_min_m: 0.00201}}
       trade_off: {candidates: 160, feasible: 0, reaching_on_every_twin: 1, lifting_on_every_twin: 0, best_clearance_when_reaching: {reach_min: 0.8, clearance_min_m: -0.00006, durations: {ready: 0.5, lean_right_first: 0.3, swing_left_first: 0.3, lean_left: 0.3, swing_right: 0.3, lean_right: 0.3, swing_left: 0.3}}, best_reach_when_lifting: null}
+  speed_50:
+    note: 'tuned for a 50 deg/s servo by `watschel-sim tune --servo-speed 50` (constrained search over 7 segment durations on the robustness set of config/robustness.yaml; docs/walk.md): INFEASIBLE: the least-violating candidate found'
+    durations:
+      stand_up: 0.3
+      ready: 0.298
+      lean_right_first: 0.641
+      swing_left_first: 0.31
+      lean_left: 1.144
+      swing_right: 0.297
+      lean_right: 0.781
+      swing_left: 0.433
+      stand_down: 0.3
+    tuning:
+      method: constrained cross-entropy, seed 0, 8 generations x 20 candidates, elite 5, bounds [0.04, 2] s, rounded to 1 ms
+      servo_speed_deg_s: 50.0
+      foot: default
+      generation_0_seeds: profiles speed_50, speed_400, real where present (clipped into the box), reach seeds x[1.0, 1.3, 1.7], then log-uniform samples
+      constraints: {min_segment_frames: 2, min_segment_s: 0.04, reach_min: 0.8, clearance_min_m: 0.002, distance: '> 0 m on every twin, no fall'}
+      episode_s: 5.0
+      twins: [nominal, friction x0.7, friction x1.3, mass x0.9, mass x1.1, servo_speed x0.8, servo_speed x1.2, latency 1 frames, latency 2 frames]
+      rank: feasible first by worst-case distance, then infeasible by summed normalised violation
+      feasible: false
+      violation: 9.5993
+      score_m: 0.00085
+      nominal_distance_m: 0.00202
+      nominal_speed_m_s: 0.0004
+      reach_min: 0.795
+      clearance_min_m: -0.00016
+      check_s: 30.0
+      candidates_evaluated: 160
+      twin_outcomes: {nominal: {distance_m: 0.00202, fell: false, reach_min: 0.802, clearance_min_m: -0.00013}, friction x0.7: {distance_m: 0.00335, fell: false, reach_min: 0.813, clearance_min_m: -0.0001}, friction x1.3: {distance_m: 0.00085, fell: false, reach_min: 0.796, clearance_min_m: -0.00015}, mass x0.9: {distance_m: 0.00208, fell: false, reach_min: 0.809, clearance_min_m: -0.00011}, mass x1.1: {distance_m: 0.0019, fell: false, reach_min: 0.795, clearance_min_m: -0.00016}, servo_speed x0.8: {distance_m: 0.00204, fell: false, reach_min: 0.798, clearance_min_m: -0.00013}, servo_speed x1.2: {distance_m: 0.00202, fell: false, reach_min: 0.804, clearance_min_m: -0.00013}, latency 1 frames: {distance_m: 0.00214, fell: false, reach_min: 0.802, clearance_min_m: -0.00013}, latency 2 frames: {distance_m: 0.00225, fell: false, reach_min: 0.802, clearance_min_m: -0.00013}}
+      trade_off: {candidates: 160, feasible: 0, reaching_on_every_twin: 3, lifting_on_every_twin: 0, best_clearance_when_reaching: {reach_min: 0.803, clearance_min_m: -0.00017, durations: {ready: 0.298, lean_right_first: 0.572, swing_left_first: 0.328, lean_left: 1.218, swing_right: 0.347, lean_right: 0.782, swing_left: 0.447}}, best_reach_when_lifting: null}
+  speed_100:
+    note: 'tuned for a 100 deg/s servo by `watschel-sim tune --servo-speed 100` (constrained search over 7 segment durations on the robustness set of config/robustness.yaml; docs/walk.md): INFEASIBLE: the least-violating candidate found'
+    durations:
+      stand_up: 0.3
+      ready: 0.343
+      lean_right_first: 0.063
+      swing_left_first: 2.0
+      lean_left: 2.0
+      swing_right: 0.725
+      lean_right: 0.228
+      swing_left: 1.945
+      stand_down: 0.3
+    tuning:
+      method: constrained cross-entropy, seed 0, 8 generations x 20 candidates, elite 5, bounds [0.04, 2] s, rounded to 1 ms
+      servo_speed_deg_s: 100.0
+      foot: default
+      generation_0_seeds: profiles speed_100, speed_400, real where present (clipped into the box), reach seeds x[1.0, 1.3, 1.7], then log-uniform samples
+      constraints: {min_segment_frames: 2, min_segment_s: 0.04, reach_min: 0.8, clearance_min_m: 0.002, distance: '> 0 m on every twin, no fall'}
+      episode_s: 5.0
+      twins: [nominal, friction x0.7, friction x1.3, mass x0.9, mass x1.1, servo_speed x0.8, servo_speed x1.2, latency 1 frames, latency 2 frames]
+      rank: feasible first by worst-case distance, then infeasible by summed normalised violation
+      feasible: false
+      violation: 8.8545
+      score_m: 0.00157
+      nominal_distance_m: 0.00186
+      nominal_speed_m_s: 0.00037
+      reach_min: 0.066
+      clearance_min_m: 0.00033
+      check_s: 30.0
+      candidates_evaluated: 160
+      twin_outcomes: {nominal: {distance_m: 0.00186, fell: false, reach_min: 0.087, clearance_min_m: 0.00222}, friction x0.7: {distance_m: 0.00207, fell: false, reach_min: 0.087, clearance_min_m: 0.00214}, friction x1.3: {distance_m: 0.00176, fell: false, reach_min: 0.087, clearance_min_m: 0.00226}, mass x0.9: {distance_m: 0.0017, fell: false, reach_min: 0.092, clearance_min_m: 0.00227}, mass x1.1: {distance_m: 0.00202, fell: false, reach_min: 0.083, clearance_min_m: 0.0022}, servo_speed x0.8: {distance_m: 0.00157, fell: false, reach_min: 0.066, clearance_min_m: 0.00033}, servo_speed x1.2: {distance_m: 0.00231, fell: false, reach_min: 0.109, clearance_min_m: 0.00448}, latency 1 frames: {distance_m: 0.00173, fell: false, reach_min: 0.087, clearance_min_m: 0.00222}, latency 2 frames: {distance_m: 0.00161, fell: false, reach_min: 0.087, clearance_min_m: 0.00222}}
+      trade_off: {candidates: 160, feasible: 0, reaching_on_every_twin: 11, lifting_on_every_twin: 0, best_clearance_when_reaching: {reach_min: 0.862, clearance_min_m: -0.00016, durations: {ready: 1.466, lean_right_first: 0.366, swing_left_first: 0.528, lean_left: 1.423, swing_right: 1.588, lean_right: 0.119, swing_left: 0.625}}, best_reach_when_lifting: null}

@@ -3,13 +3,14 @@
 /**:
   ros__parameters:
     foot: ""               # foot design of config/feet.yaml; "" = its default
+    servo_speed: 0.0       # deg/s of the servo model; 0 = the twin's servo (nominal or identified); start only
     rate: 1.0              # sim seconds per wall second; 1.0 = real time, (0, 100]
     publish_rate: 100.0    # Hz, joint_states, gcom, base_pose and /clock; (0, 1000]
     frame_id: world        # frame of gcom and base_pose
     viewer: false          # open MuJoCo's passive viewer (only where a display exists)
     report_dir: ""         # folder for the walk report of each sequence (gcom.csv, summary.json, figures); "" = none
     report_gait: ""        # gait file (or name in config/gaits/) the sequences come from; "" = metrics only, no LIP
-    report_profile: sim    # timing profile of report_gait the sequences were made with
+    report_profile: real   # timing profile of report_gait the sequences were made with
     settle: 0.5            # s recorded after a sequence ends before its report is written, [0, 60]
     report_max_s: 120.0    # s recorded at most per sequence (the memory bound, about 0.4 MB a second), (0, 600]
     video: true            # also write walk.mp4 (needs an offscreen MUJOCO_GL: egl or osmesa)

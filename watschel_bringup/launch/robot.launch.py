@@ -1,4 +1,4 @@
-"""The real robot: `ros2 launch watschel_bringup robot.launch.py [port:=/dev/ttyUSB0] [gait:=paper]
+"""The real robot: `ros2 launch watschel_bringup robot.launch.py [port:=/dev/ttyUSB0] [gait:=waddle]
 [profile:=real]`.
 
 keyframe_publisher plays the gait file's keyframes (IK inside) on keyframe_sequence; servo_bridge_node
@@ -14,6 +14,8 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
+from watschel_keyframes.gait import DEFAULT_GAIT
+
 
 def config(package: str, name: str) -> str:
     """A parameter file in `package`'s installed share/<package>/config."""
@@ -28,7 +30,7 @@ def text(name: str) -> ParameterValue:
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
         DeclareLaunchArgument("port", default_value="/dev/ttyUSB0", description="serial port of the Nano/Uno"),
-        DeclareLaunchArgument("gait", default_value="paper", description="gait file or name in config/gaits/"),
+        DeclareLaunchArgument("gait", default_value=DEFAULT_GAIT, description="gait file or name in config/gaits/"),
         DeclareLaunchArgument("profile", default_value="real", description="timing profile of the gait"),
         Node(package="watschel_keyframes", executable="keyframe_publisher", output="screen",
              parameters=[config("watschel_bringup", "keyframe_publisher.yaml"),

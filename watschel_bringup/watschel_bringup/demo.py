@@ -1,15 +1,18 @@
-"""The main job (`make demo`): the paper gait through the whole pipeline over ROS 2, walked by the twin.
+"""The main job (`make demo`): the default gait through the whole pipeline over ROS 2, walked by the twin.
 
 1. 3D-LIP plan (watschel_lip, config/lip_paper.yaml): the footstep table of the reference pattern.
-2. keyframe_publisher (its own process) loads the paper gait's 8 keyframes, solves the IK and
-   publishes `keyframe_sequence` (latched); this process receives it too and prints the table.
-3. twin_node (its own process, headless, `rate` x faster than real time) plays the sequence and
+2. keyframe_publisher (its own process) loads the gait (default: the waddle, watschel_keyframes.gait.DEFAULT_GAIT)
+   with the timing profile tuned for the servo speed, solves the IK and publishes `keyframe_sequence`
+   (latched); this process receives it too and prints the table.
+3. twin_node (its own process, headless, `rate` x faster than real time, its servo at --servo-speed) plays
+   the sequence and
    writes the walk report (gcom.csv, summary.json, Figs. 14-16 with the matched LIP reference, MP4)
    into --out, then announces it on `walk_report`; this process prints where and the headline numbers.
 """
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import subprocess
@@ -19,15 +22,21 @@ import time
 from watschel_core.cli import Parser, option
 from watschel_core.config import load_geometry
 from watschel_core.sequence import KeyframeSequence, check_count
-from watschel_keyframes.gait import Gait, gait_path, load_gait
+from watschel_keyframes.gait import DEFAULT_GAIT, Gait, gait_path, load_gait
 from watschel_keyframes.ros import receive_sequence
 from watschel_keyframes.table import keyframe_table
 from watschel_lip.report import footstep_table
-from watschel_sim.episodes import verdict
+from watschel_sim.episodes import pick_profile, verdict
+from watschel_sim.model import load_servo
 from watschel_sim.render import available_gl
-from watschel_sim.walk import EPISODE_S, headline
+from watschel_sim.walk import EPISODE_S, headline, sweep_servo
 
 from .ros import receive_report
+
+# deg/s: the demo's servo. Not measured: a loaded 9 g analog servo (sold at 500-600 deg/s unloaded), where the
+# waddle's speed_400 profile meets the twin's constraints; at the paper's 50 deg/s (the twin's nominal servo)
+# no gait lifts a foot (docs/walk.md). --servo-speed 0 plays the twin's own servo (nominal or identified).
+DEMO_SERVO_SPEED = 400.0
 
 
 class OptionError(ValueError):
@@ -39,8 +48,12 @@ class OptionError(ValueError):
 
 def parser() -> Parser:
     ap = Parser(prog="watschel-demo", description=__doc__.splitlines()[0])
-    ap.add_argument("--gait", default="paper")
-    ap.add_argument("--profile", default="sim", help="timing profile (default: sim, the twin's tuned timing)")
+    ap.add_argument("--gait", default=DEFAULT_GAIT, help=f"gait name in config/gaits/ or a path (default {DEFAULT_GAIT})")
+    ap.add_argument("--profile", default=None, help="timing profile (default: the gait's speed_<S> for the servo "
+                    "speed S, or the nearest tuned one; sim for a gait without speed_<S> profiles)")
+    ap.add_argument("--servo-speed", type=option(low=0, unit="deg/s"), default=DEMO_SERVO_SPEED, metavar="DEG_S",
+                    help=f"the twin's servo speed limit (default {DEMO_SERVO_SPEED:g}, an assumed loaded 9 g servo; "
+                         "0: the twin's own servo, the paper's 50 deg/s or config/servo_identified.yaml)")
     ap.add_argument("--cycles", type=option(integer=True, low=0), default=None,
                     help=f"gait cycles (default: enough for the paper's {EPISODE_S:g} s episode)")
     ap.add_argument("--foot", default="", help="foot design of config/feet.yaml ('' = default)")
@@ -53,8 +66,9 @@ def parser() -> Parser:
     return ap
 
 
-def checked(a: argparse.Namespace) -> tuple[Gait, int, str]:
-    """(gait, cycles, report folder), checked before any process starts; OptionError names the option.
+def checked(a: argparse.Namespace) -> tuple[Gait, int, str, str]:
+    """(gait, cycles, report folder, why the profile), checked before any process starts; OptionError names the
+    option. Sets a.profile when it was not given: the one tuned for the servo speed (episodes.pick_profile).
 
     Without --cycles: Gait.cycles_for the paper's episode (EPISODE_S), at least one. The keyframe count
     must fit the firmware's store; the report folder is created."""
@@ -62,8 +76,16 @@ def checked(a: argparse.Namespace) -> tuple[Gait, int, str]:
         gait = load_gait(gait_path(a.gait))
     except ValueError as e:  # GaitError: the file, the key, the reason
         raise OptionError("--gait", e) from None
-    if a.profile not in gait.profiles:
+    try:
+        servo = sweep_servo(a.servo_speed, "--servo-speed") if a.servo_speed > 0 else load_servo()
+    except ValueError as e:
+        raise OptionError("--servo-speed", str(e).removeprefix("--servo-speed").lstrip(": ")) from None
+    if a.profile is not None and a.profile not in gait.profiles:
         raise OptionError("--profile", f"{gait.source} has no profile '{a.profile}' (have {sorted(gait.profiles)})")
+    try:
+        a.profile, why = pick_profile(gait, a.profile, None, twin_speed_deg_s=math.degrees(servo.speed))
+    except ValueError as e:
+        raise OptionError("--profile", e) from None
     try:
         cycles = a.cycles if a.cycles is not None else max(1, gait.cycles_for(EPISODE_S, a.profile))
         check_count(len(gait.start) + len(gait.cycle) * cycles + len(gait.end), load_geometry().max_keyframes,
@@ -75,7 +97,7 @@ def checked(a: argparse.Namespace) -> tuple[Gait, int, str]:
         os.makedirs(out, exist_ok=True)
     except OSError as e:
         raise OptionError("--out", f"cannot create {out}: {e.strerror}") from None
-    return gait, cycles, out
+    return gait, cycles, out, why
 
 
 def offscreen_env(video: bool) -> tuple[dict, bool]:
@@ -103,6 +125,7 @@ def start_nodes(a: argparse.Namespace, gait: Gait, cycles: int, out: str, video:
     """twin_node and keyframe_publisher, each its own process: (twin, publisher)."""
     twin = subprocess.Popen([sys.executable, "-m", "watschel_sim.twin_node", "--ros-args",
                              "-p", f"rate:={float(a.rate)}", *(["-p", f"foot:={a.foot}"] if a.foot else []),
+                             "-p", f"servo_speed:={float(a.servo_speed)}",
                              "-p", f"report_dir:={out}", "-p", f"record:={os.path.join(out, 'bag')}",
                              "-p", f"report_gait:={gait.source}", "-p", f"report_profile:={a.profile}",
                              "-p", f"video:={'true' if video else 'false'}"], env=env)
@@ -160,13 +183,15 @@ def main(argv=None) -> int:
     a = parser().parse_args(argv)
     t_start = time.monotonic()
     try:
-        gait, cycles, out = checked(a)
+        gait, cycles, out, why = checked(a)
     except OptionError as e:
         print(f"watschel-demo: error: {e}", file=sys.stderr)
         return 2
     stage_reference()
-    print(f"\n== 2. gait '{gait.name}' ({gait.source}), profile '{a.profile}', {cycles} cycle(s) -> IK -> "
-          f"keyframe_sequence")
+    servo = (f"{a.servo_speed:g} deg/s (assumed, not measured: `watschel-sim identify` measures yours)"
+             if a.servo_speed > 0 else "the twin's own")
+    print(f"\n== 2. gait '{gait.name}' ({gait.source}), profile '{a.profile}' ({why}), {cycles} cycle(s) -> IK -> "
+          f"keyframe_sequence; servo {servo}")
     env, video = offscreen_env(not a.no_video)
     clear_summary(out)
     twin, pub = start_nodes(a, gait, cycles, out, video, env)

@@ -20,6 +20,10 @@ from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence, SequenceError, check_count
 from watschel_ik.kinematics import UnreachableError, inverse
 
+# The gait every CLI, node, launch file and the demo play when none is named: the waddle (config/gaits/waddle.yaml,
+# docs/walk.md "The waddle gait"), whose speed_<S> profiles meet the twin's constraints at 400 and 600 deg/s. The
+# paper's keyframes (paper.yaml) lift no foot at any servo speed under them; name them with --gait paper.
+DEFAULT_GAIT = "waddle"
 MAX_ORDER = 1_000_000  # keyframes one playback order may list: refuses absurd cycle counts before a list is built
 
 
@@ -161,7 +165,7 @@ class Gait:
 
 
 def gait_path(name_or_path: str | os.PathLike) -> Path:
-    """A gait file path; a bare name like 'paper' means config/gaits/paper.yaml."""
+    """A gait file path; a bare name like 'waddle' means config/gaits/waddle.yaml."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
         return p

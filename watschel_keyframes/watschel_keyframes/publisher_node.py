@@ -20,9 +20,9 @@ from watschel_core.ros import declare_checked, guard_parameters, parameter_value
 from watschel_core.sequence import KeyframeSequence, check_count
 from watschel_ik.kinematics import METHODS
 
-from .gait import load_gait
+from .gait import DEFAULT_GAIT, load_gait
 
-DEFAULTS = {"gait": "paper", "profile": "real", "cycles": -1, "method": "grid"}
+DEFAULTS = {"gait": DEFAULT_GAIT, "profile": "real", "cycles": -1, "method": "grid"}
 DESCRIPTIONS = {"gait": "name in config/gaits or a path", "profile": "timing profile of the gait",
                 "cycles": "gait cycles, -1 = the file's count", "method": " | ".join(METHODS)}
 

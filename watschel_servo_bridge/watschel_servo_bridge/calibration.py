@@ -25,14 +25,14 @@ from ruamel.yaml.error import YAMLError
 from watschel_core import protocol as P
 from watschel_core.config import ConfigError, Geometry, ServoCalibration, load_servos
 from watschel_core.files import replace_checked
-from watschel_keyframes.gait import load_gait
+from watschel_keyframes.gait import DEFAULT_GAIT, load_gait
 from watschel_keyframes.gaitfile import dump, keep_untouched_lines, round_trip_yaml
 
 from .bridge import BridgeError, NakError, WireSequence
 
 STEPS = (1, 10, 50)          # µs per jog key
 TEMPLATE = "docs/img/angle_template.svg"   # the printable angle template the reference angles are read on
-POSE_GAIT = "paper"          # the default gait; its first start keyframe is the standing pose
+POSE_GAIT = DEFAULT_GAIT     # its first start keyframe is the standing pose
 POSE_MOVE_S = 1.0            # the pose check moves there in 1 s
 KEEPALIVE_S = 1.0            # a jog is repeated this often while waiting for keys (the chip's timeout: 5 s)
 SERVO_FMT = "<5H2i"          # pulse_min, pulse_max, home, pulse_a, pulse_b (µs); angle_a, angle_b (µrad)

@@ -42,7 +42,7 @@ from watschel_core.cli import Parser, option, pipe_safe
 from watschel_core.names import TOPIC
 from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
-from watschel_keyframes.gait import gait_path, load_gait
+from watschel_keyframes.gait import DEFAULT_GAIT, gait_path, load_gait
 from watschel_keyframes.gaitfile import block, dump
 
 from .firmware import FirmwareMissing, firmware_files
@@ -119,12 +119,14 @@ def _ray_arg(p: argparse.ArgumentParser) -> None:
                         "--port=6379`), or on a local Ray instance without an address (docs/sweeps.md)")
 
 
-def _gait_args(p: argparse.ArgumentParser, profile: str | None = "sim") -> None:
-    p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
-    p.add_argument("--profile", default=profile,
-                   help="timing profile of the gait (default: sim)" if profile else
-                   "timing profile of the gait (default: with --servo-speed S the gait's speed_<S>, or the nearest "
-                   "tuned speed; else sim)")
+GAIT_HELP = f"gait name in config/gaits/ or a path to a gait YAML (default {DEFAULT_GAIT})"
+PROFILE_HELP = ("timing profile of the gait (default: the gait's speed_<S> for the servo speed S, --servo-speed or "
+                "the twin's servo, or the nearest tuned speed; sim for a gait without speed_<S> profiles)")
+
+
+def _gait_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--gait", default=DEFAULT_GAIT, help=GAIT_HELP)
+    p.add_argument("--profile", default=None, help=PROFILE_HELP)
     p.add_argument("--cycles", type=option(integer=True, low=0), default=None,
                    help="gait cycles (default: the gait file's)")
 
@@ -143,12 +145,15 @@ def _gait(args):
     return gait
 
 
-def _pick(gait, args) -> tuple[str, str]:
-    """(profile, why): --profile, else the one tuned for --servo-speed (episodes.pick_profile)."""
+def _pick(gait, args, servo=None) -> tuple[str, str]:
+    """(profile, why): --profile, else the one tuned for --servo-speed, else for the twin's servo (`servo`,
+    default load_servo(): nominal or identified) (episodes.pick_profile)."""
     from .episodes import pick_profile
+    from .model import load_servo
 
     try:
-        return pick_profile(gait, args.profile, args.servo_speed)
+        return pick_profile(gait, args.profile, getattr(args, "servo_speed", None),
+                            twin_speed_deg_s=math.degrees((servo or load_servo()).speed))
     except ValueError as e:
         raise bad("--profile", e) from None
 
@@ -165,8 +170,9 @@ def cmd_render(args) -> int:
 
     for name in ("stand", "settle"):
         bounded(getattr(args, name), f"--{name}", low=0, high=MAX_EPISODE_S, unit="s")
+    profile, _ = _pick(gait, args)
     try:
-        seq = gait.joint_sequence(args.profile, cycles=args.cycles)
+        seq = gait.joint_sequence(profile, cycles=args.cycles)
     except ValueError as e:
         raise bad("--cycles", e) from None
     twin = Twin(args.foot)
@@ -237,7 +243,7 @@ def cmd_walk(args) -> int:
     from .walk import EPISODE_S, MAX_EPISODE_S, headline, plan_episode, walk
 
     servo = _servo(args)
-    profile, why = _pick(gait, args)
+    profile, why = _pick(gait, args, servo)
     settle = bounded(args.settle, "--settle", low=0, high=MAX_EPISODE_S, unit="s")
     duration = None
     if args.cycles is None:
@@ -266,7 +272,7 @@ def cmd_walk(args) -> int:
 
 def add_walk(sub) -> None:
     p = sub.add_parser("walk", help="walk one episode headless; write gcom.csv, summary.json, Figs. 14-16, MP4")
-    _gait_args(p, profile=None)
+    _gait_args(p)
     p.add_argument("--feet", "--foot", dest="foot", default=None,
                    help="foot design of config/feet.yaml (default: its `default`)")
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=None,
@@ -355,6 +361,7 @@ def cmd_tune(args) -> int:
         write_tuned_gait,
     )
 
+    _gait(args)
     st = TuneSettings(gait=args.gait, base_profile=args.profile, foot=args.foot, generations=args.generations,
                       population=args.population, elite=args.elite, low=args.low, high=args.high, seed=args.seed,
                       episode_s=args.episode, check_s=args.check, spread=args.spread, workers=args.workers,
@@ -404,8 +411,9 @@ def cmd_tune(args) -> int:
 
 def add_tune(sub) -> None:
     p = sub.add_parser("tune", help="search the segment durations in the twin (robust, parallel) and write the profile")
-    p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
-    p.add_argument("--profile", default="sim", help="profile the search starts from (default sim)")
+    p.add_argument("--gait", default=DEFAULT_GAIT, help=GAIT_HELP)
+    p.add_argument("--profile", default=None, help="profile the search starts from (default: the one it writes, "
+                   "speed_<S> with --servo-speed S, else sim; else the nearest tuned speed_<S'>; else real)")
     p.add_argument("--write-profile", default=None,
                    help="profile the result is written to (default: speed_<S> with --servo-speed S, else sim)")
     p.add_argument("--servo-speed", type=option(low=0, low_open=True, unit="deg/s"), default=None, metavar="DEG_S",
@@ -476,6 +484,7 @@ def cmd_feet(args) -> int:
 
     bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
     bounded(args.check, "--check", low=0, high=MAX_EPISODE_S, unit="s")
+    args.profile, _ = _pick(_gait(args), args)
     feet = load_feet()
     designs = args.designs or list(feet.designs)
     for d in designs:
@@ -505,8 +514,8 @@ def cmd_feet(args) -> int:
 
 def add_feet(sub) -> None:
     p = sub.add_parser("feet", help="the foot-design study (paper Fig. 13): distance and falls per design")
-    p.add_argument("--gait", default="paper")
-    p.add_argument("--profile", default="sim")
+    p.add_argument("--gait", default=DEFAULT_GAIT, help=GAIT_HELP)
+    p.add_argument("--profile", default=None, help=PROFILE_HELP)
     p.add_argument("--designs", nargs="*", default=None, help="designs of config/feet.yaml (default: all)")
     p.add_argument("--duration", type=option(low=0, low_open=True, unit="s"), default=5.0)
     p.add_argument("--check", type=option(low=0, unit="s"), default=30.0,
@@ -534,14 +543,15 @@ def number_list(**bounds):
 def cmd_sweep_speed(args) -> int:
     from tqdm import tqdm
 
+    from .episodes import sweep_profiles
     from .executor import make_executor, reach
     from .plots import fig_distance_vs_speed
     from .report import write_sweep_csv
     from .tune import MAX_WORKERS
     from .walk import MAX_EPISODE_S, SWEEP_SPEEDS_DEG_S, sweep_episode, sweep_servo
 
-    profiles = [p.strip() for p in args.profiles.split(",")]
-    gait = _gait(argparse.Namespace(gait=args.gait, profile=profiles[0] or "sim"))
+    gait = _gait(argparse.Namespace(gait=args.gait, profile=None))
+    profiles = sweep_profiles(gait) if args.profiles is None else [p.strip() for p in args.profiles.split(",")]
     for p in profiles:
         if not p:
             raise bad("--profiles", f"an empty profile name in {args.profiles!r}")
@@ -583,8 +593,9 @@ def cmd_sweep_speed(args) -> int:
 def add_sweep_speed(sub) -> None:
     p = sub.add_parser("sweep-speed", help="distance, keyframe reach, foot clearance against the servo speed, per "
                        "timing profile of a gait: a CSV and a PNG")
-    p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
-    p.add_argument("--profiles", default="sim,real", help="comma-separated timing profiles (default sim,real)")
+    p.add_argument("--gait", default=DEFAULT_GAIT, help=GAIT_HELP)
+    p.add_argument("--profiles", default=None, help="comma-separated timing profiles (default: the gait's "
+                   "speed_<S> profiles and real; sim,real for a gait without speed_<S> profiles)")
     p.add_argument("--speeds", type=number_list(low=0, low_open=True, unit="deg/s"),
                    default=None, help="comma-separated servo speeds in deg/s (default: walk.SWEEP_SPEEDS_DEG_S, "
                                       "issue 11's five from 50 to 600; range: config/twin.yaml servo.ranges)")
@@ -699,7 +710,7 @@ def _nominal_speed_arg(p: argparse.ArgumentParser) -> None:
 def add_robustness(sub) -> None:
     p = sub.add_parser("robustness", help="one timing profile on the robustness set of config/robustness.yaml: "
                        "distance, fall, reach, clearance per twin; a CSV and a PNG")
-    _gait_args(p, profile=None)
+    _gait_args(p)
     _foot_arg(p)
     _nominal_speed_arg(p)
     p.add_argument("--corners", action="store_true",
@@ -754,6 +765,7 @@ def cmd_sweep(args) -> int:
     from .walk import MAX_EPISODE_S
 
     gait = _gait(args)
+    args.profile, _ = _pick(gait, args)
     bounded(args.workers, "--workers", low=0, high=MAX_WORKERS, integer=True)
     bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
     grid = _sweep_grid(args)
@@ -793,8 +805,9 @@ def cmd_sweep(args) -> int:
 def add_sweep(sub) -> None:
     p = sub.add_parser("sweep", help="one episode per point of a grid (foot designs x servo speeds x timing scale x "
                        "friction): results.csv and heat maps (docs/sweeps.md)")
-    p.add_argument("--gait", default="paper", help="gait name in config/gaits/ or a path to a gait YAML")
-    p.add_argument("--profile", default="sim", help="timing profile the timing scale applies to (default sim)")
+    p.add_argument("--gait", default=DEFAULT_GAIT, help=GAIT_HELP)
+    p.add_argument("--profile", default=None, help="timing profile the timing scale applies to (default: "
+                   "as walk picks it for the twin's servo)")
     p.add_argument("--feet", type=name_list, default=None, metavar="A,B",
                    help="foot designs of config/feet.yaml, comma-separated, or 'all' (default: its `default`)")
     p.add_argument("--servo-speeds", type=number_list(low=0, low_open=True, unit="deg/s"), default=None,
@@ -931,7 +944,7 @@ def cmd_sensitivity(args) -> int:
     gait = _gait(args)
     servo = load_servo() if args.servo_speed is None else sweep_servo(args.servo_speed, "argument --servo-speed:")
     speed = math.degrees(servo.speed)
-    profile, why = _pick(gait, args)
+    profile, why = _pick(gait, args, servo)
     duration = bounded(args.duration, "--duration", low=0, low_open=True, high=MAX_EPISODE_S, unit="s")
     bounded(args.workers, "--workers", low=0, high=MAX_WORKERS, integer=True)
     feet = _check_feet([args.foot] if args.foot else [], "--foot")
@@ -986,7 +999,7 @@ def cmd_sensitivity(args) -> int:
 def add_sensitivity(sub) -> None:
     p = sub.add_parser("sensitivity", help="one profile on the nominal twin with one unmeasured thing changed at a time "
                        "(servo kp, kv, deadband, torque; the foot; each segment +-5 ms): which keep every constraint")
-    _gait_args(p, profile=None)
+    _gait_args(p)
     _foot_arg(p)
     _nominal_speed_arg(p)
     for k, unit, default in (("kp", "N m/rad", "x0.67, 0.83, 1.17, 1.33, 2 the twin's"),

@@ -288,24 +288,42 @@ def verdict(summary: dict, robustness: "Robustness | None" = None) -> str:
 
 
 # ---------------------------------------------------------------------- which profile a servo speed plays
-def pick_profile(gait, profile: str | None, servo_speed_deg_s: float | None, default: str = "sim") -> tuple[str, str]:
+def tuned_speeds(gait) -> list[tuple[float, str]]:
+    """(S, profile) of the gait's speed_<S> profiles, by S."""
+    return sorted((v, p) for p in gait.profiles if (v := speed_of_profile(p)) is not None)
+
+
+def sweep_profiles(gait) -> list[str]:
+    """`sweep-speed`'s default profiles: the gait's speed_<S> ones by S, then real; else those of sim, real it has."""
+    tuned = [p for _, p in tuned_speeds(gait)]
+    return [p for p in (tuned + ["real"] if tuned else ["sim", "real"]) if p in gait.profiles]
+
+
+def pick_profile(gait, profile: str | None, servo_speed_deg_s: float | None, default: str = "sim",
+                 twin_speed_deg_s: float | None = None) -> tuple[str, str]:
     """(profile, why) for `walk`: the given --profile; else with a servo speed S the gait's speed_<S>, or the
-    tuned speed_<S'> nearest to S (by |log S'/S|, the slower on a tie), said so; else `default`.
-    ValueError naming --profile when S is given and the gait has no speed_<S'> profile at all."""
+    tuned speed_<S'> nearest to S (by |log S'/S|, the slower on a tie), said so. Without --servo-speed S is
+    twin_speed_deg_s, the twin's own servo (nominal or identified), when given and the gait has speed_<S'>
+    profiles; else `default`. ValueError naming --profile when --servo-speed is given and the gait has no
+    speed_<S'> profile at all."""
     if profile is not None:
         gait.durations(profile)
         return profile, "given by --profile"
+    tuned = tuned_speeds(gait)
+    whose = "the servo speed"
     if servo_speed_deg_s is None:
-        gait.durations(default)
-        return default, "the default profile (no --profile, no --servo-speed)"
+        if twin_speed_deg_s is None or not tuned:
+            gait.durations(default)
+            return default, "the default profile (no --profile, no --servo-speed)"
+        servo_speed_deg_s, whose = twin_speed_deg_s, "the twin's servo speed"
     own = speed_profile(servo_speed_deg_s)
     if own in gait.profiles:
-        return own, f"tuned for the servo speed {servo_speed_deg_s:g} deg/s"
-    tuned = sorted((v, p) for p in gait.profiles if (v := speed_of_profile(p)) is not None)
+        return own, f"tuned for {whose} {servo_speed_deg_s:g} deg/s"
     if not tuned:
         raise ValueError(f"{gait.source or gait.name}: no profile tuned for a servo speed (speed_<S>, written by "
                          f"`watschel-sim tune --servo-speed S`) to play at {servo_speed_deg_s:g} deg/s; have "
                          f"{sorted(gait.profiles)}: name one with --profile")
     v, p = min(tuned, key=lambda vp: (abs(math.log(vp[0] / servo_speed_deg_s)), vp[0]))
-    return p, (f"no {own} in the gait: the nearest tuned servo speed, {v:g} deg/s (tuned: "
+    return p, (f"no {own} in the gait for {whose} {servo_speed_deg_s:g} deg/s: the nearest tuned servo speed, "
+               f"{v:g} deg/s (tuned: "
                f"{', '.join(f'{x:g}' for x, _ in tuned)} deg/s)")

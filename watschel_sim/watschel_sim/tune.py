@@ -53,11 +53,19 @@ from tqdm import tqdm
 from watschel_core.config import load_geometry
 from watschel_core.numbers import number, one_of
 from watschel_ik.kinematics import UnreachableError, inverse
-from watschel_keyframes.gait import Gait, gait_path, load_gait
+from watschel_keyframes.gait import DEFAULT_GAIT, Gait, gait_path, load_gait
 from watschel_keyframes.gaitfile import set_profile, write_gait
 
 from .batch import tune_episodes
-from .episodes import EpisodeTask, Robustness, load_robustness, run_episode, speed_profile
+from .episodes import (
+    EpisodeTask,
+    Robustness,
+    load_robustness,
+    pick_profile,
+    run_episode,
+    speed_profile,
+    tuned_speeds,
+)
 from .executor import make_executor
 from .walk import EPISODE_S, MAX_EPISODE_S, Perturbation, perturbed_twin, play_gait, sweep_servo
 
@@ -86,8 +94,8 @@ def default_perturbations(spread: float = 0.1) -> list[Perturbation]:
 
 @dataclass(frozen=True)
 class TuneSettings:
-    gait: str = "paper"
-    base_profile: str = "sim"
+    gait: str = DEFAULT_GAIT
+    base_profile: str | None = None                   # None: start_profile(), the one it writes or the nearest
     foot: str | None = None
     generations: int = 12
     population: int = 16
@@ -110,6 +118,18 @@ class TuneSettings:
     @property
     def constrained(self) -> bool:
         return self.servo_speed is not None
+
+    def start_profile(self, gait: Gait) -> str:
+        """The profile the search starts from: base_profile; else the one it writes (speed_<S>, or sim without
+        servo_speed) where the gait has it; else the tuned speed_<S'> nearest to S; else sim, else real."""
+        if self.base_profile is not None:
+            return self.base_profile
+        own = speed_profile(self.servo_speed) if self.constrained else "sim"
+        if own in gait.profiles:
+            return own
+        if self.constrained and tuned_speeds(gait):
+            return pick_profile(gait, None, self.servo_speed)[0]
+        return "sim" if "sim" in gait.profiles else "real"
 
     def validate(self, robustness: Robustness | None = None) -> "TuneSettings":
         """A copy with the default bounds filled in if every setting is in range, else ValueError naming it."""
@@ -211,7 +231,7 @@ class SearchSpace:
         if s.low is None or s.high is None:
             s = s.validate()   # the default bounds filled in
         lo, hi = s.amplitude_bounds().T
-        return cls(gait, tuned_keys(gait), dict(gait.durations(s.base_profile)), s.low, s.high, s.amplitudes,
+        return cls(gait, tuned_keys(gait), dict(gait.durations(s.start_profile(gait))), s.low, s.high, s.amplitudes,
                    lo, hi, load_geometry())
 
     @property
@@ -687,6 +707,7 @@ def tune(settings: TuneSettings, progress: bool = True, ray_address: str | None 
     s = settings.validate(rob)
     path = gait_path(s.gait)
     gait = load_gait(path)
+    s = replace(s, base_profile=s.start_profile(gait))
     for prof in (s.base_profile, "real"):
         gait.durations(prof)
     space = SearchSpace.of(gait, s)

@@ -18,7 +18,8 @@ Publishes   joint_states (sensor_msgs/JointState: every hinge joint, mimic ones 
 Parameters  (PARAMETERS below, watschel_core.ros.declare_checked/guard_parameters: integers are
             accepted where a number is meant, NaN and inf are not; a bad value at start exits 2, a bad
             runtime change is refused with the reason and the node keeps its old value)
-            foot (design of config/feet.yaml, '' = default; start only), rate (sim seconds per wall
+            foot (design of config/feet.yaml, '' = default; start only), servo_speed (deg/s, 0 = the twin's
+            servo: nominal or identified; else within config/twin.yaml servo.ranges; start only), rate (sim seconds per wall
             second, 1.0 = real time), publish_rate (Hz), frame_id, viewer (open MuJoCo's passive viewer;
             only if a display exists; start only); report_dir ('' = none): record each sequence from its
             start to `settle` s after its end (at most report_max_s s), then write the walk report there
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import os
 import sys
 import tempfile
@@ -59,6 +61,7 @@ from watschel_keyframes.gait import gait_path, load_gait
 
 from .report import Recording, add_late_fall, report_recording
 from .twin import Twin
+from .walk import sweep_servo
 
 MAX_CATCH_UP = 0.1  # s of wall time one tick catches up at most, so a stalled process never spirals
 MAX_RATE = 100.0    # sim seconds per wall second: twice what one core reaches (~50x); bounds one tick's steps
@@ -88,16 +91,25 @@ def _folder(value, name):
     return path
 
 
+def _servo_speed(value, name):
+    """0 (the twin's servo: nominal, or config/servo_identified.yaml), or a speed in deg/s inside twin.yaml's range."""
+    v = number(value, name, low=0)
+    if v > 0:
+        sweep_servo(v, f"{name} (deg/s)")   # ValueError naming the parameter and the range
+    return v
+
+
 # name: (default, check(value, name) -> value, may change at runtime)
 PARAMETERS = {
     "foot": ("", _text, False),
+    "servo_speed": (0.0, _servo_speed, False),
     "rate": (1.0, _num(low=0, low_open=True, high=MAX_RATE), True),
     "publish_rate": (100.0, _num(low=0, low_open=True, high=1000), True),
     "frame_id": ("world", _text, True),
     "viewer": (False, flag, False),
     "report_dir": ("", _folder, True),
     "report_gait": ("", _text, True),
-    "report_profile": ("sim", _text, True),
+    "report_profile": ("real", _text, True),
     "settle": (0.5, _num(low=0, high=60), True),
     "report_max_s": (120.0, _num(low=0, low_open=True, high=600), True),
     "video": (True, flag, True),
@@ -151,6 +163,8 @@ class TwinNode(Node):
         self.p = self._checked(parameter_values(self, PARAMETERS))
         self.report_gait = _report_gait(self.p["report_gait"], self.p["report_profile"])
         self.twin = Twin(self.p["foot"] or None)
+        if self.p["servo_speed"] > 0:
+            self.twin.servo = sweep_servo(self.p["servo_speed"])
         self.viewer = self._viewer() if self.p["viewer"] else None
         self._rec = None        # the Recording in progress
         self._reported = None   # the summary of the last report, until the next sequence starts
@@ -170,7 +184,8 @@ class TwinNode(Node):
         guard_parameters(self, PARAMETERS, self._check_change, self._apply_change)
         self._last_wall = time.monotonic()
         self.timer = self.create_timer(1.0 / self.p["publish_rate"], self.tick)
-        self.get_logger().info(f"twin_node ready: foot '{self.twin.foot}', "
+        self.get_logger().info(f"twin_node ready: foot '{self.twin.foot}', servo "
+                               f"{math.degrees(self.twin.servo.speed):g} deg/s ({self.twin.servo.source}), "
                                f"rate {self.p['rate']}x, timestep {self.twin.model.opt.timestep} s")
 
     def _recorder(self, latched) -> BagRecorder:

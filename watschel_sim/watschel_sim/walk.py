@@ -2,7 +2,8 @@
 
     from watschel_sim.walk import walk
     from watschel_sim.report import write_report
-    result = walk("paper", profile="sim", foot="tpu_mat", duration=5.0)   # the paper's 5 s episode
+    result = walk("waddle", profile="speed_400", foot="tpu_mat", duration=5.0,  # the paper's 5 s episode
+                  servo=sweep_servo(400))                                      # a 400 deg/s servo
     result.metrics["distance_m"], result.metrics["fell"]
     write_report(result, "out/walk")    # gcom.csv, summary.json, fig14/15/16 PNGs, walk.mp4
 
@@ -24,7 +25,7 @@ from watschel_core.config import load_servos
 from watschel_core.names import LEG_NAMES
 from watschel_core.numbers import number
 from watschel_core.sequence import KeyframeSequence
-from watschel_keyframes.gait import Gait, gait_path, load_gait
+from watschel_keyframes.gait import DEFAULT_GAIT, Gait, gait_path, load_gait
 
 from .evaluate import compare_with_lip, gcom_at
 from .model import ServoModel, load_servo, load_twin_config
@@ -220,12 +221,14 @@ def play_chunks(twin: Twin, seqs: list[KeyframeSequence], seconds: float, stop_o
     return Run.concat(runs)
 
 
-def walk(gait="paper", profile: str = "sim", foot: str | None = None, cycles: int | None = None,
+def walk(gait=DEFAULT_GAIT, profile: str | None = None, foot: str | None = None, cycles: int | None = None,
          duration: float | None = None, settle: float = 0.5, twin: Twin | None = None,
          perturbation: Perturbation | None = None, compare: bool = True, servo: ServoModel | None = None,
          targets: str = "frames", gyro_adapt: bool = False) -> WalkResult:
     """One walking episode and its metrics (and, with compare, the LIP reference and comparison).
 
+    profile: None picks as `watschel-sim walk` does (episodes.pick_profile): the gait's speed_<S> profile for
+    the twin's servo speed S, or the nearest tuned one; sim for a gait without speed_<S> profiles.
     servo: the servo model of the twin built here (default load_servo(); ignored with `twin`).
     targets: where that twin's servo targets come from (Twin's `targets`: "firmware" runs the chip).
     gyro_adapt: the firmware plays with its gyro-adaptive clock (docs/adapt.md; needs targets="firmware"
@@ -233,6 +236,11 @@ def walk(gait="paper", profile: str = "sim", foot: str | None = None, cycles: in
     correction (STATUS) as `clock_correction_ms`.
     """
     g = gait if isinstance(gait, Gait) else load_gait(gait_path(gait))
+    if profile is None:   # picked for the servo before any perturbation
+        from .episodes import pick_profile  # episodes imports this module
+
+        nominal = twin.servo if twin is not None else servo or load_servo()
+        profile = pick_profile(g, None, None, twin_speed_deg_s=math.degrees(nominal.speed))[0]
     g.durations(profile)
     plan_episode(g, profile, cycles, duration, settle if duration is None else 0.0)  # bad input fails before a twin
     if twin is None:

@@ -20,6 +20,7 @@ from viser.extras import ViserUrdf
 from watschel_core.config import load_geometry, load_servos
 from watschel_core.names import JOINT_NAMES, POSE_NAMES, TOPIC
 from watschel_ik.kinematics import forward
+from watschel_keyframes.gait import DEFAULT_GAIT
 from watschel_sim.description import load_feet
 from watschel_sim.twin import Twin
 
@@ -41,7 +42,7 @@ def _fmt(x: float, unit: str) -> str:
 class Studio:
     """One studio: a gait file open for editing, served on http://host:port."""
 
-    def __init__(self, gait: str | Path = "paper", host: str = "127.0.0.1", port: int = 8080,
+    def __init__(self, gait: str | Path = DEFAULT_GAIT, host: str = "127.0.0.1", port: int = 8080,
                  urdf: str | Path | None = None, foot: str | None = None):
         self.geometry = load_geometry()
         self.servos = load_servos()

@@ -16,6 +16,7 @@ import webbrowser
 
 from watschel_core.cli import Parser, pipe_safe
 from watschel_core.config import ConfigError
+from watschel_keyframes.gait import DEFAULT_GAIT
 
 from .app import Studio
 from .editing import StudioError
@@ -52,8 +53,8 @@ def _host(text: str) -> str:
 
 def parser() -> argparse.ArgumentParser:
     ap = Parser(prog="watschel-studio", description=__doc__.splitlines()[0])
-    ap.add_argument("--gait", default="paper",
-                    help="gait file to edit, or a name in config/gaits/ (default: paper)")
+    ap.add_argument("--gait", default=DEFAULT_GAIT,
+                    help=f"gait file to edit, or a name in config/gaits/ (default: {DEFAULT_GAIT})")
     ap.add_argument("--port", type=_port, default=8080, help="HTTP port (default 8080; the next free one if taken)")
     ap.add_argument("--host", type=_host, default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine only)")
     ap.add_argument("--no-browser", action="store_true", help="do not open a browser window")
