@@ -1,6 +1,6 @@
 """Walking episodes of the twin: play a gait's timing profile, measure the walk.
 
-    from watschel_sim.walk import walk
+    from watschel_sim.walk import sweep_servo, walk
     from watschel_sim.report import write_report
     result = walk("waddle", profile="speed_400", foot="tpu_mat", duration=5.0,  # the paper's 5 s episode
                   servo=sweep_servo(400))                                      # a 400 deg/s servo
